@@ -1,0 +1,23 @@
+//! Offline side of `mca`: the motion cueing MPC of Jain et al. (arXiv 2309.01689),
+//! formulated once for a tuning, algorithm and horizon.
+//!
+//! - [`tuning`]: the tuning file, every parameter with the paper's default.
+//! - [`model`]: the per-axis triple-integrator model and its quantities.
+//! - [`condense`]: prediction matrices (quantities as affine maps of x₀ and the inputs).
+//! - [`washout`]: the adaptive washout weights.
+//! - [`braking`]: the braking constraints.
+//! - [`problem`]: the step's QP/SOCP in condensed and sparse form.
+//! - [`qp`]: the solver-neutral QP type.
+#![warn(missing_docs)]
+
+pub mod braking;
+pub mod condense;
+pub mod model;
+pub mod problem;
+pub mod qp;
+pub mod tuning;
+pub mod washout;
+
+pub use problem::{Algorithm, AxisPreview, Formulation, StepInput};
+pub use qp::ConeQp;
+pub use tuning::{Tuning, TuningError};

@@ -1,0 +1,400 @@
+//! The tuning file (`mca.toml`): every weight, limit and setting of the formulation.
+//!
+//! Each section is a plain struct whose `Default` is the paper's value, so an empty file is
+//! the paper's tuning. Unknown keys and out-of-range values are errors that name the key.
+//! Angles are given in degrees in the file (as an engineer reads them) and converted to
+//! radians by the accessor methods the formulation uses.
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Error reading or validating a tuning file.
+#[derive(Debug, thiserror::Error)]
+pub enum TuningError {
+    /// The file could not be read.
+    #[error("{path}: cannot read tuning file: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// TOML syntax error or a key/value the schema does not accept.
+    #[error("{path}:{line}:{column}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the offending text.
+        line: usize,
+        /// 1-based column of the offending text.
+        column: usize,
+        /// What is wrong (names the key where TOML can tell).
+        message: String,
+    },
+    /// A value parsed but lies outside its allowed range.
+    #[error("{path}: key `{key}` = {value}: {requirement}")]
+    OutOfRange {
+        /// The file.
+        path: PathBuf,
+        /// Dotted key, e.g. `weights.w_f`.
+        key: String,
+        /// The value found.
+        value: String,
+        /// What the value must satisfy.
+        requirement: String,
+    },
+}
+
+/// The whole tuning: the paper's formulation with its parameters.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tuning {
+    /// Sample time of the MPC and of the simulated plant, s. Default 0.01 (the paper's).
+    pub dt: f64,
+    /// Prediction horizons (steps) to generate solvers for at build time.
+    /// Default `[25, 30, 35, 40, 50, 100, 150]` (the paper's horizon study).
+    pub horizons: Vec<usize>,
+    /// Cost weights.
+    pub weights: Weights,
+    /// Adaptive washout weights.
+    pub washout: Washout,
+    /// Platform limits (hard constraints at every predicted step).
+    pub limits: Limits,
+    /// Braking constraints (Fang 2012) and the displacement disc.
+    pub braking: Braking,
+    /// Frequency-splitting filter.
+    pub filter: Filter,
+    /// Motion scaling.
+    pub scaling: Scaling,
+    /// Settings of the reference (Clarabel) solver.
+    pub reference_solver: ReferenceSolver,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        Self {
+            dt: 0.01,
+            horizons: vec![25, 30, 35, 40, 50, 100, 150],
+            weights: Weights::default(),
+            washout: Washout::default(),
+            limits: Limits::default(),
+            braking: Braking::default(),
+            filter: Filter::default(),
+            scaling: Scaling::default(),
+            reference_solver: ReferenceSolver::default(),
+        }
+    }
+}
+
+/// Cost weights of the paper's objective (its table "Selected values of the simulation
+/// parameters"). Each multiplies a squared error in SI units (m/s², m/s³, rad/s³).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Weights {
+    /// w_f: total specific force tracking (f − f̂)². Default 5.
+    pub w_f: f64,
+    /// w_G: tilt-coordination tracking (G − Ĝ)². Default 1. Not used by the benchmark.
+    #[serde(rename = "w_G")]
+    pub w_g: f64,
+    /// w_a: translational acceleration tracking (a − â)². Default 1. Not used by the benchmark.
+    pub w_a: f64,
+    /// w_j: translational jerk j². Default 1e-2.
+    pub w_j: f64,
+    /// w_αj: angular jerk j_ang². Default 1e-3.
+    pub w_alpha_j: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Self { w_f: 5.0, w_g: 1.0, w_a: 1.0, w_j: 1e-2, w_alpha_j: 1e-3 }
+    }
+}
+
+/// Adaptive washout (paper, section "Washout"):
+/// `w_s = k1 / (k2 (|s| − s_0)² + Δ)`, `w_θ = k3 / (k2 (|θ| − θ_0)² + Δ)`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Washout {
+    /// k1, numerator of w_s. Default 1.
+    pub k1: f64,
+    /// k2, shape of both weights (1/m² for s, 1/rad² for θ). Default 50.
+    pub k2: f64,
+    /// k3, numerator of w_θ. Default 0.1.
+    pub k3: f64,
+    /// Δ, keeps the weights finite at the limit. Default 0.01.
+    pub delta: f64,
+    /// s_0, displacement where w_s peaks, m. Default 0.5.
+    pub s_0: f64,
+    /// θ_0, tilt where w_θ peaks, degrees. Default 30.
+    pub theta_0_deg: f64,
+}
+
+impl Default for Washout {
+    fn default() -> Self {
+        Self { k1: 1.0, k2: 50.0, k3: 0.1, delta: 0.01, s_0: 0.5, theta_0_deg: 30.0 }
+    }
+}
+
+/// Platform limits, symmetric (±), applied to every predicted state.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Tilt rate ω_th, degrees/s (rotation perception threshold). Default 3.
+    pub omega_deg_s: f64,
+    /// Tilt θ, degrees. Default 30.
+    pub theta_deg: f64,
+    /// Velocity v, m/s. Default 7.2.
+    pub v: f64,
+    /// Acceleration a, m/s². Default 9.81.
+    pub a: f64,
+    /// Displacement s, m. Default 0.5.
+    pub s: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self { omega_deg_s: 3.0, theta_deg: 30.0, v: 7.2, a: 9.81, s: 0.5 }
+    }
+}
+
+impl Limits {
+    /// ω_th in rad/s.
+    pub fn omega(&self) -> f64 {
+        self.omega_deg_s.to_radians()
+    }
+    /// θ limit in rad.
+    pub fn theta(&self) -> f64 {
+        self.theta_deg.to_radians()
+    }
+}
+
+/// Braking constraints: `s_brk = s + c_v v T_s + ½ c_u a T_s²` inside a disc over both axes,
+/// `θ_brk = θ + c_ω ω T_θ + ½ c_u α T_θ²` within ±θ_brk.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Braking {
+    /// c_v, velocity factor. Default 1.
+    pub c_v: f64,
+    /// c_ω, tilt-rate factor. Default 1.
+    pub c_omega: f64,
+    /// c_u, acceleration factor. Default 0.45.
+    pub c_u: f64,
+    /// T_s, translational braking time, s. Default 2.5.
+    pub t_s: f64,
+    /// T_θ, tilt braking time, s. Default 0.5.
+    pub t_theta: f64,
+    /// Radius of the disc √(s_brk,long² + s_brk,lat²) ≤ r, m. Default 0.5.
+    pub radius: f64,
+    /// Limit on |θ_brk|, degrees. Default 30.
+    pub theta_deg: f64,
+}
+
+impl Default for Braking {
+    fn default() -> Self {
+        Self { c_v: 1.0, c_omega: 1.0, c_u: 0.45, t_s: 2.5, t_theta: 0.5, radius: 0.5, theta_deg: 30.0 }
+    }
+}
+
+/// Complementary frequency-splitting filter.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Filter {
+    /// Cut-off frequency f_c, Hz: the low-pass (tilt) part is −3 dB here. Default 0.5.
+    pub cutoff_hz: f64,
+    /// Order of the Butterworth low-pass (1 to 8). Default 1, the only order at which the
+    /// exact complement (the high-pass part) is −3 dB at f_c as well.
+    pub order: usize,
+    /// Zero-phase (forward-backward) filtering instead of causal; allowed because the drive is
+    /// known in advance. Default false.
+    pub zero_phase: bool,
+}
+
+impl Default for Filter {
+    fn default() -> Self {
+        Self { cutoff_hz: 0.5, order: 1, zero_phase: false }
+    }
+}
+
+/// Motion scaling f̂ = k·a_veh.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scaling {
+    /// k, overriding each scenario's own default when set (the CLI's `--scale` overrides this).
+    pub k: Option<f64>,
+}
+
+/// Settings of the reference solver (Clarabel's interior-point method).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReferenceSolver {
+    /// Absolute duality-gap and feasibility tolerance. Default 1e-8 (Clarabel's own).
+    pub eps: f64,
+    /// Iteration cap. Default 200 (Clarabel's own, and the paper's ACADO cap).
+    pub max_iter: u32,
+    /// Solve the sparse form (states as variables, dynamics as equalities) rather than the
+    /// condensed one. Same optimum, about 10× faster for an interior-point method. Default true.
+    pub sparse: bool,
+}
+
+impl Default for ReferenceSolver {
+    fn default() -> Self {
+        Self { eps: 1e-8, max_iter: 200, sparse: true }
+    }
+}
+
+impl Tuning {
+    /// Reads and validates a tuning file.
+    pub fn from_file(path: &Path) -> Result<Self, TuningError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| TuningError::Io { path: path.to_path_buf(), source })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parses and validates tuning text; `path` names the source in messages.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, TuningError> {
+        let tuning: Tuning = toml::from_str(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map(|s| line_column(text, s.start))
+                .unwrap_or((1, 1));
+            TuningError::Parse {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: e.message().trim().replace('\n', " "),
+            }
+        })?;
+        tuning.validate(path)?;
+        Ok(tuning)
+    }
+
+    /// Checks every value against its allowed range.
+    pub fn validate(&self, path: &Path) -> Result<(), TuningError> {
+        let err = |key: &str, value: String, requirement: &str| TuningError::OutOfRange {
+            path: path.to_path_buf(),
+            key: key.to_string(),
+            value,
+            requirement: requirement.to_string(),
+        };
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(err(key, v.to_string(), "must be a finite number > 0"))
+            }
+        };
+        let non_negative = |key: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(err(key, v.to_string(), "must be a finite number ≥ 0"))
+            }
+        };
+        positive("dt", self.dt)?;
+        if self.dt > 0.1 {
+            return Err(err("dt", self.dt.to_string(), "must be at most 0.1 s"));
+        }
+        if self.horizons.is_empty() {
+            return Err(err("horizons", "[]".into(), "must list at least one horizon"));
+        }
+        for (i, &n) in self.horizons.iter().enumerate() {
+            if !(2..=1000).contains(&n) {
+                return Err(err(&format!("horizons[{i}]"), n.to_string(), "must be between 2 and 1000 steps"));
+            }
+        }
+        let w = &self.weights;
+        positive("weights.w_f", w.w_f)?;
+        non_negative("weights.w_G", w.w_g)?;
+        non_negative("weights.w_a", w.w_a)?;
+        positive("weights.w_j", w.w_j)?;
+        positive("weights.w_alpha_j", w.w_alpha_j)?;
+        let wo = &self.washout;
+        non_negative("washout.k1", wo.k1)?;
+        non_negative("washout.k2", wo.k2)?;
+        non_negative("washout.k3", wo.k3)?;
+        positive("washout.delta", wo.delta)?;
+        positive("washout.s_0", wo.s_0)?;
+        positive("washout.theta_0_deg", wo.theta_0_deg)?;
+        let l = &self.limits;
+        positive("limits.omega_deg_s", l.omega_deg_s)?;
+        positive("limits.theta_deg", l.theta_deg)?;
+        if l.theta_deg >= 90.0 {
+            return Err(err("limits.theta_deg", l.theta_deg.to_string(), "must be below 90 degrees"));
+        }
+        positive("limits.v", l.v)?;
+        positive("limits.a", l.a)?;
+        positive("limits.s", l.s)?;
+        let b = &self.braking;
+        non_negative("braking.c_v", b.c_v)?;
+        non_negative("braking.c_omega", b.c_omega)?;
+        non_negative("braking.c_u", b.c_u)?;
+        non_negative("braking.t_s", b.t_s)?;
+        non_negative("braking.t_theta", b.t_theta)?;
+        positive("braking.radius", b.radius)?;
+        positive("braking.theta_deg", b.theta_deg)?;
+        let f = &self.filter;
+        positive("filter.cutoff_hz", f.cutoff_hz)?;
+        if f.cutoff_hz >= 0.5 / self.dt {
+            return Err(err("filter.cutoff_hz", f.cutoff_hz.to_string(), "must be below the Nyquist frequency 0.5/dt"));
+        }
+        if !(1..=8).contains(&f.order) {
+            return Err(err("filter.order", f.order.to_string(), "must be between 1 and 8"));
+        }
+        if let Some(k) = self.scaling.k {
+            positive("scaling.k", k)?;
+        }
+        let r = &self.reference_solver;
+        if !(r.eps.is_finite() && r.eps > 0.0 && r.eps < 1e-2) {
+            return Err(err("reference_solver.eps", r.eps.to_string(), "must be in (0, 1e-2)"));
+        }
+        if r.max_iter == 0 {
+            return Err(err("reference_solver.max_iter", "0".into(), "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// 1-based (line, column) of byte offset `pos` in `text`.
+fn line_column(text: &str, pos: usize) -> (usize, usize) {
+    let before = &text[..pos.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Tuning, TuningError> {
+        Tuning::from_toml(text, Path::new("t.toml"))
+    }
+
+    #[test]
+    fn empty_file_is_the_papers_tuning() {
+        assert_eq!(parse("").unwrap(), Tuning::default());
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_its_position() {
+        let e = parse("[weights]\nw_f = 5.0\nw_x = 1.0\n").unwrap_err().to_string();
+        assert!(e.starts_with("t.toml:3:1:"), "{e}");
+        assert!(e.contains("w_x"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_is_named() {
+        let e = parse("[limits]\nv = \"fast\"\n").unwrap_err().to_string();
+        assert!(e.starts_with("t.toml:2:"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_names_the_key() {
+        let e = parse("[weights]\nw_f = -1.0\n").unwrap_err().to_string();
+        assert!(e.contains("`weights.w_f`") && e.contains("-1"), "{e}");
+        let e = parse("[filter]\norder = 12\n").unwrap_err().to_string();
+        assert!(e.contains("`filter.order`"), "{e}");
+        let e = parse("horizons = [40, 1]\n").unwrap_err().to_string();
+        assert!(e.contains("`horizons[1]`"), "{e}");
+    }
+}

@@ -1,0 +1,174 @@
+//! Drive files: recorded or designed vehicle accelerations, the CSV contract of DESIGN.md.
+//!
+//! Header required, columns `t,a_long,a_lat` (s, m/s², m/s²) in any order, extra columns
+//! ignored, `t` strictly increasing. Any sample rate is accepted and resampled (linear
+//! interpolation) to the MPC's sample time.
+
+use std::path::{Path, PathBuf};
+
+/// Error reading a drive file. Every variant names the file; cell errors name line and column.
+#[derive(Debug, thiserror::Error)]
+pub enum DriveError {
+    /// The file could not be read.
+    #[error("{path}: cannot read drive file: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A required column is missing from the header.
+    #[error("{path}:1: header has no column `{column}` (need t,a_long,a_lat; found {found})")]
+    MissingColumn {
+        /// The file.
+        path: PathBuf,
+        /// The missing column's name.
+        column: String,
+        /// The header as found.
+        found: String,
+    },
+    /// A cell is missing, not a number, not finite, or out of order.
+    #[error("{path}:{line}:{column}: column `{name}`: {message}")]
+    Cell {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// 1-based column.
+        column: usize,
+        /// The column's name.
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The CSV layer failed (e.g. invalid UTF-8).
+    #[error("{path}:{line}: {message}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// No data (or a single sample: a drive needs a duration).
+    #[error("{path}: {message}")]
+    Empty {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// A drive as read from a file: the samples as given.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriveSamples {
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// Longitudinal vehicle acceleration, m/s².
+    pub a_long: Vec<f64>,
+    /// Lateral vehicle acceleration, m/s².
+    pub a_lat: Vec<f64>,
+}
+
+/// Reads a drive file.
+pub fn read(path: &Path) -> Result<DriveSamples, DriveError> {
+    let text = std::fs::read(path).map_err(|source| DriveError::Io { path: path.into(), source })?;
+    parse(&text, path)
+}
+
+/// Parses drive CSV bytes; `path` names the source in messages.
+pub fn parse(bytes: &[u8], path: &Path) -> Result<DriveSamples, DriveError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(bytes);
+    let csv_err = |e: csv::Error| DriveError::Csv {
+        path: path.into(),
+        line: e.position().map_or(1, |p| p.line()),
+        message: e.to_string(),
+    };
+    let header = rdr.headers().map_err(csv_err)?.clone();
+    let found = header.iter().collect::<Vec<_>>().join(",");
+    let names = ["t", "a_long", "a_lat"];
+    let mut idx = [0usize; 3];
+    for (slot, name) in idx.iter_mut().zip(names) {
+        *slot = header.iter().position(|h| h == name).ok_or_else(|| DriveError::MissingColumn {
+            path: path.into(),
+            column: name.into(),
+            found: if found.is_empty() { "nothing".into() } else { found.clone() },
+        })?;
+    }
+    let mut out = DriveSamples { t: vec![], a_long: vec![], a_lat: vec![] };
+    for rec in rdr.records() {
+        let rec = rec.map_err(csv_err)?;
+        let line = rec.position().map_or(0, |p| p.line());
+        if rec.iter().all(|c| c.is_empty()) {
+            continue; // blank line
+        }
+        let mut vals = [0.0; 3];
+        for ((v, &col), name) in vals.iter_mut().zip(&idx).zip(names) {
+            let cell = |message: String| DriveError::Cell {
+                path: path.into(),
+                line,
+                column: col + 1,
+                name: name.into(),
+                message,
+            };
+            let text = rec.get(col).ok_or_else(|| cell("missing value".into()))?;
+            if text.is_empty() {
+                return Err(cell("empty cell".into()));
+            }
+            let x: f64 = text.parse().map_err(|_| cell(format!("`{text}` is not a number")))?;
+            if !x.is_finite() {
+                return Err(cell(format!("`{text}` is not a finite number")));
+            }
+            *v = x;
+        }
+        if let Some(&prev) = out.t.last() {
+            if vals[0] <= prev {
+                return Err(DriveError::Cell {
+                    path: path.into(),
+                    line,
+                    column: idx[0] + 1,
+                    name: "t".into(),
+                    message: format!("time {} does not increase (previous {prev})", vals[0]),
+                });
+            }
+        }
+        out.t.push(vals[0]);
+        out.a_long.push(vals[1]);
+        out.a_lat.push(vals[2]);
+    }
+    match out.t.len() {
+        0 => Err(DriveError::Empty { path: path.into(), message: "no data rows after the header".into() }),
+        1 => Err(DriveError::Empty { path: path.into(), message: "a single data row: a drive needs at least two samples".into() }),
+        _ => Ok(out),
+    }
+}
+
+impl DriveSamples {
+    /// Resamples to a uniform grid `t_0 + i·dt` up to the last sample, by linear interpolation.
+    /// Returns `(t_0, a_long, a_lat)`.
+    pub fn resample(&self, dt: f64) -> (f64, Vec<f64>, Vec<f64>) {
+        let t0 = self.t[0];
+        let span = self.t[self.t.len() - 1] - t0;
+        let count = (span / dt + 1e-9).floor() as usize + 1;
+        let mut long = Vec::with_capacity(count);
+        let mut lat = Vec::with_capacity(count);
+        let mut seg = 0;
+        for i in 0..count {
+            let t = t0 + i as f64 * dt;
+            while seg + 2 < self.t.len() && self.t[seg + 1] < t {
+                seg += 1;
+            }
+            let (ta, tb) = (self.t[seg], self.t[seg + 1]);
+            let w = ((t - ta) / (tb - ta)).clamp(0.0, 1.0);
+            long.push(self.a_long[seg] + w * (self.a_long[seg + 1] - self.a_long[seg]));
+            lat.push(self.a_lat[seg] + w * (self.a_lat[seg + 1] - self.a_lat[seg]));
+        }
+        (t0, long, lat)
+    }
+}

@@ -1,0 +1,116 @@
+//! Butterworth low-pass filters as cascades of second-order sections (bilinear transform with
+//! pre-warping, so the discrete filter is −3 dB exactly at the cut-off), causal or zero-phase.
+
+use std::f64::consts::PI;
+
+/// One section `H(z) = (b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    /// Numerator coefficients.
+    pub b: [f64; 3],
+    /// Denominator coefficients a1, a2 (a0 = 1).
+    pub a: [f64; 2],
+}
+
+/// A digital Butterworth low-pass of order n.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LowPass {
+    /// The sections, applied in series.
+    pub sections: Vec<Section>,
+    /// Sample time, s.
+    pub dt: f64,
+}
+
+impl LowPass {
+    /// Butterworth low-pass of `order` ≥ 1 with its −3 dB point at `cutoff_hz`.
+    pub fn butterworth(order: usize, cutoff_hz: f64, dt: f64) -> Self {
+        Self::with_warped(order, (PI * cutoff_hz * dt).tan(), dt)
+    }
+
+    /// Butterworth low-pass from the pre-warped cut-off `k = tan(π f_c dt)`.
+    fn with_warped(order: usize, k: f64, dt: f64) -> Self {
+        let order = order.max(1);
+        let mut sections = Vec::new();
+        for i in 0..order / 2 {
+            // Conjugate pole pair of the analog prototype: s² + 2ζs + 1.
+            let zeta = (PI * (2 * i + 1) as f64 / (2 * order) as f64).sin();
+            let a0 = 1.0 + 2.0 * zeta * k + k * k;
+            let g = k * k / a0;
+            sections.push(Section {
+                b: [g, 2.0 * g, g],
+                a: [(2.0 * k * k - 2.0) / a0, (1.0 - 2.0 * zeta * k + k * k) / a0],
+            });
+        }
+        if order % 2 == 1 {
+            let g = k / (1.0 + k);
+            sections.push(Section { b: [g, g, 0.0], a: [(k - 1.0) / (k + 1.0), 0.0] });
+        }
+        Self { sections, dt }
+    }
+
+    /// The low-pass whose forward-backward (zero-phase) application is −3 dB at `cutoff_hz`:
+    /// the combined gain is |H|², so the single pass is designed with
+    /// `tan(π f' dt) = tan(π f_c dt) / (√2 − 1)^(1/2n)`.
+    pub fn butterworth_zero_phase(order: usize, cutoff_hz: f64, dt: f64) -> Self {
+        let order = order.max(1);
+        let k = (PI * cutoff_hz * dt).tan() / (2f64.sqrt() - 1.0).powf(1.0 / (2 * order) as f64);
+        Self::with_warped(order, k, dt)
+    }
+
+    /// Complex frequency response `(re, im)` at `f_hz`.
+    pub fn response(&self, f_hz: f64) -> (f64, f64) {
+        let w = 2.0 * PI * f_hz * self.dt;
+        let mut acc = (1.0, 0.0);
+        for s in &self.sections {
+            let poly = |c: [f64; 3]| {
+                let re = c[0] + c[1] * w.cos() + c[2] * (2.0 * w).cos();
+                let im = -c[1] * w.sin() - c[2] * (2.0 * w).sin();
+                (re, im)
+            };
+            let (nr, ni) = poly(s.b);
+            let (dr, di) = poly([1.0, s.a[0], s.a[1]]);
+            let d2 = dr * dr + di * di;
+            let h = ((nr * dr + ni * di) / d2, (ni * dr - nr * di) / d2);
+            acc = (acc.0 * h.0 - acc.1 * h.1, acc.0 * h.1 + acc.1 * h.0);
+        }
+        acc
+    }
+
+    /// Causal filtering, started in steady state at the first sample (so a drive that starts
+    /// at a non-zero acceleration gives no start-up transient).
+    pub fn apply(&self, x: &[f64]) -> Vec<f64> {
+        let Some(&x0) = x.first() else { return vec![] };
+        // Unit DC gain: filtering x − x0 from rest and adding x0 is the steady-state start.
+        let mut y: Vec<f64> = x.iter().map(|v| v - x0).collect();
+        for s in &self.sections {
+            let (mut z1, mut z2) = (0.0, 0.0);
+            for v in y.iter_mut() {
+                let input = *v;
+                let out = s.b[0] * input + z1;
+                z1 = s.b[1] * input - s.a[0] * out + z2;
+                z2 = s.b[2] * input - s.a[1] * out;
+                *v = out;
+            }
+        }
+        y.iter_mut().for_each(|v| *v += x0);
+        y
+    }
+
+    /// Zero-phase filtering: forward, then backward, with the signal padded at both ends by
+    /// its edge values (long enough for the filter to settle) to avoid end transients.
+    pub fn apply_zero_phase(&self, x: &[f64], settle_s: f64) -> Vec<f64> {
+        if x.is_empty() {
+            return vec![];
+        }
+        let pad = (settle_s / self.dt).ceil() as usize;
+        let mut buf = Vec::with_capacity(x.len() + 2 * pad);
+        buf.extend(std::iter::repeat_n(x[0], pad));
+        buf.extend_from_slice(x);
+        buf.extend(std::iter::repeat_n(x[x.len() - 1], pad));
+        let mut y = self.apply(&buf);
+        y.reverse();
+        let mut y = self.apply(&y);
+        y.reverse();
+        y[pad..pad + x.len()].to_vec()
+    }
+}

@@ -1,0 +1,20 @@
+//! `mca`: model predictive motion cueing for driving-simulator motion platforms.
+//!
+//! The application side: scenarios and drive files, the frequency split of the references,
+//! scaling recommendation, plants, closed-loop simulation with the reference (Clarabel) solver,
+//! metrics and the output files of DESIGN.md. The formulation lives in [`mca_codegen`], the
+//! online model and step status in [`mca_runtime`].
+#![warn(missing_docs)]
+
+pub mod drive;
+pub mod filter;
+pub mod metrics;
+pub mod plant;
+pub mod reference_solver;
+pub mod scale;
+pub mod scenario;
+pub mod simulate;
+pub mod split;
+pub mod trace;
+
+pub use mca_codegen::{Algorithm, Formulation, Tuning};

@@ -1,0 +1,199 @@
+//! `mca`: the command-line front end. Every failure ends in one line on stderr; bad input
+//! (files, keys, values, names) exits with status 2, other failures with 1.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use mca::scenario::{self, ScenarioError};
+use mca::simulate::{self, PlantKind, SimConfig, SolverKind};
+use mca::{scale, trace, Algorithm, Tuning};
+use mca_codegen::TuningError;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "mca", version, about = "MPC motion cueing for driving-simulator motion platforms")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AlgorithmArg {
+    /// Frequency splitting (tracks f̂, â and Ĝ).
+    Fs,
+    /// The benchmark MPC (tracks f̂ only).
+    Benchmark,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SolverArg {
+    /// The generated horizon-specific solver.
+    Generated,
+    /// Clarabel on every step.
+    Reference,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PlantArg {
+    /// The MPC's own triple-integrator model (exact g·sin θ).
+    Model,
+    /// The hexapod emulator.
+    Emulator,
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// step, multisine, slalom, or the path of a drive CSV (t,a_long,a_lat).
+    #[arg(long)]
+    scenario: String,
+    /// Algorithm.
+    #[arg(long, value_enum, default_value = "fs")]
+    algorithm: AlgorithmArg,
+    /// Prediction horizon N, steps of dt.
+    #[arg(long, default_value_t = 40)]
+    horizon: usize,
+    /// Solver for every step.
+    #[arg(long, value_enum, default_value = "reference")]
+    solver: SolverArg,
+    /// Plant of the closed loop.
+    #[arg(long, value_enum, default_value = "model")]
+    plant: PlantArg,
+    /// Scaling factor k (default: the tuning's, else the scenario's).
+    #[arg(long)]
+    scale: Option<f64>,
+    /// Tuning file (default: mca.toml if present, else the paper's tuning).
+    #[arg(long)]
+    tuning: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Closed-loop simulation; writes OUT/summary.json and OUT/trace.csv.
+    Simulate(RunArgs),
+    /// Prints the paper's scaling-factor recommendation for a scenario.
+    RecommendScale {
+        /// step, multisine, slalom, or a drive CSV.
+        #[arg(long)]
+        scenario: String,
+        /// Tuning file (its limits enter the formula).
+        #[arg(long)]
+        tuning: Option<PathBuf>,
+    },
+}
+
+/// A failure, with the exit status it maps to.
+#[derive(Debug, thiserror::Error)]
+enum Error {
+    #[error(transparent)]
+    Tuning(#[from] TuningError),
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("{0}")]
+    Usage(String),
+    #[error("{path}: {source}")]
+    Output { path: PathBuf, source: std::io::Error },
+}
+
+impl Error {
+    fn exit_code(&self) -> u8 {
+        match self {
+            Error::Output { .. } => 1,
+            _ => 2,
+        }
+    }
+}
+
+fn load_tuning(path: Option<&Path>) -> Result<Tuning, Error> {
+    match path {
+        Some(p) => Ok(Tuning::from_file(p)?),
+        None if Path::new("mca.toml").exists() => Ok(Tuning::from_file(Path::new("mca.toml"))?),
+        None => Ok(Tuning::default()),
+    }
+}
+
+fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
+    let tuning = load_tuning(a.tuning.as_deref())?;
+    if !(2..=1000).contains(&a.horizon) {
+        return Err(Error::Usage(format!("--horizon {}: must be between 2 and 1000 steps", a.horizon)));
+    }
+    if let Some(k) = a.scale {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(Error::Usage(format!("--scale {k}: must be a finite number > 0")));
+        }
+    }
+    let drive = scenario::load(&a.scenario, tuning.dt)?;
+    let cfg = SimConfig {
+        tuning,
+        algorithm: match a.algorithm {
+            AlgorithmArg::Fs => Algorithm::FrequencySplitting,
+            AlgorithmArg::Benchmark => Algorithm::Benchmark,
+        },
+        horizon: a.horizon,
+        solver: match a.solver {
+            SolverArg::Generated => SolverKind::Generated,
+            SolverArg::Reference => SolverKind::Reference,
+        },
+        plant: match a.plant {
+            PlantArg::Model => PlantKind::Model,
+            PlantArg::Emulator => PlantKind::Emulator,
+        },
+        scale: a.scale,
+        max_steps: None,
+    };
+    let result = simulate::simulate(&drive, &cfg).map_err(|e| Error::Usage(e.0))?;
+    std::fs::create_dir_all(&a.out).map_err(|source| Error::Output { path: a.out.clone(), source })?;
+    let out = |name: &str| a.out.join(name);
+    trace::write_trace(&out("trace.csv"), &result.trace)
+        .map_err(|source| Error::Output { path: out("trace.csv"), source })?;
+    trace::write_summary(&out("summary.json"), &result.summary)
+        .map_err(|source| Error::Output { path: out("summary.json"), source })?;
+    let s = &result.summary;
+    println!(
+        "{} {} N={} k={}: rmse long {:.4} lat {:.4} total {:.4} m/s²; violations {}; failures {}; solve median {:.0} µs; wrote {}",
+        s.scenario,
+        s.algorithm,
+        s.horizon,
+        s.scale,
+        s.rmse_long,
+        s.rmse_lat,
+        s.rmse_total,
+        s.constraint_violations,
+        s.solver_failures,
+        s.solve_time_median_us,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn recommend_cmd(spec: &str, tuning: Option<&Path>) -> Result<(), Error> {
+    let tuning = load_tuning(tuning)?;
+    let drive = scenario::load(spec, tuning.dt)?;
+    let [long, lat, both] = scale::recommend_drive(&drive, &tuning.limits);
+    println!("scenario {} ({} s at dt = {} s)", drive.name, drive.duration(), drive.dt);
+    println!("{:<6} {:>10} {:>12} {:>8} {:>8} {:>10}", "axis", "max|f|", "max|df/dt|", "k_theta", "k_omega", "suggested");
+    for (name, r) in [("long", long), ("lat", lat), ("both", both)] {
+        println!(
+            "{:<6} {:>10.4} {:>12.4} {:>8.4} {:>8.4} {:>10.4}",
+            name, r.max_f, r.max_df, r.k_theta, r.k_omega, r.suggested
+        );
+    }
+    println!("suggested scale k = {:.4} (the smaller of k_theta and k_omega over both axes)", both.suggested);
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Simulate(a) => simulate_cmd(a),
+        Command::RecommendScale { scenario, tuning } => recommend_cmd(scenario, tuning.as_deref()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("mca: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

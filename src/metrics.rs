@@ -1,0 +1,220 @@
+//! Metrics of a closed-loop run and the `summary.json` it writes.
+//!
+//! RMSE is of the plant's specific force against the scaled reference f̂, over every step
+//! (DESIGN.md); the total is `√(rmse_long² + rmse_lat²)`, which reproduces the paper's
+//! horizon table (e.g. 0.0295 and 0.1037 give 0.1078).
+
+use crate::plant::AxisOutput;
+use crate::scenario::Drive;
+use crate::simulate::{SimConfig, TraceRow};
+use mca_codegen::{braking, Tuning};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A limit counts as exceeded beyond this (SI units: m, m/s, m/s², rad, rad/s).
+pub const VIOLATION_TOL: f64 = 1e-6;
+
+/// How close the run came to each limit: limit minus the largest value reached
+/// (negative = exceeded). Angles in degrees.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Margins {
+    /// Tilt rate, °/s.
+    pub omega_deg_s: f64,
+    /// Tilt, °.
+    pub theta_deg: f64,
+    /// Velocity, m/s.
+    pub v: f64,
+    /// Acceleration, m/s².
+    pub a: f64,
+    /// Displacement, m.
+    pub s: f64,
+    /// Braking tilt θ_brk, °.
+    pub theta_brk_deg: f64,
+    /// Braking displacement disc √(s_brk,long² + s_brk,lat²), m.
+    pub s_brk_radius: f64,
+}
+
+/// `summary.json` (DESIGN.md's keys first; the rest extend it).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// Scenario name or drive file.
+    pub scenario: String,
+    /// `fs` or `benchmark`.
+    pub algorithm: String,
+    /// Horizon N.
+    pub horizon: usize,
+    /// `reference` or `generated`.
+    pub solver: String,
+    /// `model` or `emulator`.
+    pub plant: String,
+    /// Steps simulated.
+    pub steps: usize,
+    /// Specific-force RMSE, longitudinal, m/s².
+    pub rmse_long: f64,
+    /// Specific-force RMSE, lateral, m/s².
+    pub rmse_lat: f64,
+    /// √(rmse_long² + rmse_lat²), m/s².
+    pub rmse_total: f64,
+    /// max |s| over both axes, m.
+    pub max_abs_s: f64,
+    /// max |θ| over both axes, °.
+    pub max_abs_theta_deg: f64,
+    /// max |ω| over both axes, °/s.
+    pub max_abs_omega_deg_s: f64,
+    /// max √(s_long² + s_lat²), m.
+    pub max_disp_radius: f64,
+    /// Steps with any limit exceeded by more than 1e-6.
+    pub constraint_violations: usize,
+    /// Total solve time, s.
+    pub solve_time_total_s: f64,
+    /// Median solve time per step, µs.
+    pub solve_time_median_us: f64,
+    /// 99th percentile of the solve time, µs.
+    pub solve_time_p99_us: f64,
+    /// Longest solve, µs.
+    pub solve_time_max_us: f64,
+    /// Median iterations per step.
+    pub iterations_median: f64,
+    /// Most iterations in a step.
+    pub iterations_max: u32,
+    /// Steps whose explicit warm start was already optimal (0 on the reference path).
+    pub table_hits: usize,
+    /// Steps that did not end solved (the fallback command was applied).
+    pub solver_failures: usize,
+    /// Scaling factor k used.
+    pub scale: f64,
+    /// Cut-off frequency of the split, Hz.
+    pub cutoff_hz: f64,
+    /// Sample time, s.
+    pub dt: f64,
+    /// Distance to every limit.
+    pub margins: Margins,
+    /// Steps per status.
+    pub status_counts: BTreeMap<String, usize>,
+}
+
+fn rmse(it: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = it.fold((0.0, 0usize), |(s, n), e| (s + e * e, n + 1));
+    if n == 0 {
+        0.0
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// Quantile `q` ∈ [0, 1] of `v` (nearest rank on the sorted values).
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let idx = ((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1;
+    s[idx]
+}
+
+/// Per-limit excess of one plant state: `value − limit` for each limit (positive = exceeded).
+fn excesses(tuning: &Tuning, p: &[AxisOutput; 2]) -> Margins {
+    let l = &tuning.limits;
+    let sb = braking::s_brk(&tuning.braking);
+    let tb = braking::theta_brk(&tuning.braking);
+    let max_over = |f: &dyn Fn(&AxisOutput) -> f64| p.iter().map(f).fold(f64::MIN, f64::max);
+    let s_brk = |o: &AxisOutput| sb[0] * o.trans.p + sb[1] * o.trans.v + sb[2] * o.trans.a;
+    Margins {
+        omega_deg_s: max_over(&|o| o.tilt.v.abs()).to_degrees() - l.omega_deg_s,
+        theta_deg: max_over(&|o| o.tilt.p.abs()).to_degrees() - l.theta_deg,
+        v: max_over(&|o| o.trans.v.abs()) - l.v,
+        a: max_over(&|o| o.trans.a.abs()) - l.a,
+        s: max_over(&|o| o.trans.p.abs()) - l.s,
+        theta_brk_deg: max_over(&|o| (tb[0] * o.tilt.p + tb[1] * o.tilt.v + tb[2] * o.tilt.a).abs())
+            .to_degrees()
+            - tuning.braking.theta_deg,
+        s_brk_radius: s_brk(&p[0]).hypot(s_brk(&p[1])) - tuning.braking.radius,
+    }
+}
+
+/// True when any limit is exceeded by more than [`VIOLATION_TOL`] (angles compared in rad).
+pub fn violates(tuning: &Tuning, p: &[AxisOutput; 2]) -> bool {
+    let e = excesses(tuning, p);
+    let tol_deg = VIOLATION_TOL.to_degrees();
+    e.omega_deg_s > tol_deg
+        || e.theta_deg > tol_deg
+        || e.theta_brk_deg > tol_deg
+        || e.v > VIOLATION_TOL
+        || e.a > VIOLATION_TOL
+        || e.s > VIOLATION_TOL
+        || e.s_brk_radius > VIOLATION_TOL
+}
+
+/// Builds the summary of a run.
+pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow]) -> Summary {
+    let rmse_axis = |ax: usize| rmse(trace.iter().map(|r| r.plant[ax].f - r.reference[ax].0));
+    let (rmse_long, rmse_lat) = (rmse_axis(0), rmse_axis(1));
+    let max_of = |f: &dyn Fn(&AxisOutput) -> f64| {
+        trace.iter().flat_map(|r| r.plant.iter().map(f)).fold(0.0, f64::max)
+    };
+    // Worst excess per limit over the run; the margin is its negative.
+    let mut worst = Margins {
+        omega_deg_s: f64::MIN,
+        theta_deg: f64::MIN,
+        v: f64::MIN,
+        a: f64::MIN,
+        s: f64::MIN,
+        theta_brk_deg: f64::MIN,
+        s_brk_radius: f64::MIN,
+    };
+    for r in trace {
+        let e = excesses(&cfg.tuning, &r.plant);
+        worst.omega_deg_s = worst.omega_deg_s.max(e.omega_deg_s);
+        worst.theta_deg = worst.theta_deg.max(e.theta_deg);
+        worst.v = worst.v.max(e.v);
+        worst.a = worst.a.max(e.a);
+        worst.s = worst.s.max(e.s);
+        worst.theta_brk_deg = worst.theta_brk_deg.max(e.theta_brk_deg);
+        worst.s_brk_radius = worst.s_brk_radius.max(e.s_brk_radius);
+    }
+    let margins = Margins {
+        omega_deg_s: -worst.omega_deg_s,
+        theta_deg: -worst.theta_deg,
+        v: -worst.v,
+        a: -worst.a,
+        s: -worst.s,
+        theta_brk_deg: -worst.theta_brk_deg,
+        s_brk_radius: -worst.s_brk_radius,
+    };
+    let times: Vec<f64> = trace.iter().map(|r| r.solve_time_us).collect();
+    let iters: Vec<f64> = trace.iter().map(|r| r.iterations as f64).collect();
+    let mut status_counts = BTreeMap::new();
+    for r in trace {
+        *status_counts.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+    }
+    Summary {
+        scenario: drive.name.clone(),
+        algorithm: cfg.algorithm.as_str().into(),
+        horizon: cfg.horizon,
+        solver: cfg.solver.as_str().into(),
+        plant: cfg.plant.as_str().into(),
+        steps: trace.len(),
+        rmse_long,
+        rmse_lat,
+        rmse_total: rmse_long.hypot(rmse_lat),
+        max_abs_s: max_of(&|o| o.trans.p.abs()),
+        max_abs_theta_deg: max_of(&|o| o.tilt.p.abs()).to_degrees(),
+        max_abs_omega_deg_s: max_of(&|o| o.tilt.v.abs()).to_degrees(),
+        max_disp_radius: trace.iter().map(|r| r.plant[0].trans.p.hypot(r.plant[1].trans.p)).fold(0.0, f64::max),
+        constraint_violations: trace.iter().filter(|r| violates(&cfg.tuning, &r.plant)).count(),
+        solve_time_total_s: times.iter().sum::<f64>() * 1e-6,
+        solve_time_median_us: quantile(&times, 0.5),
+        solve_time_p99_us: quantile(&times, 0.99),
+        solve_time_max_us: times.iter().copied().fold(0.0, f64::max),
+        iterations_median: quantile(&iters, 0.5),
+        iterations_max: trace.iter().map(|r| r.iterations).max().unwrap_or(0),
+        table_hits: 0,
+        solver_failures: trace.iter().filter(|r| !r.status.is_solved()).count(),
+        scale,
+        cutoff_hz: cfg.tuning.filter.cutoff_hz,
+        dt: drive.dt,
+        margins,
+        status_counts,
+    }
+}

@@ -1,0 +1,125 @@
+//! The reference path: every step's problem solved exactly by Clarabel, an interior-point
+//! solver for cone programs, with the displacement disc as a true second-order cone.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use mca_codegen::tuning::ReferenceSolver as Settings;
+use mca_codegen::{ConeQp, Formulation, StepInput};
+use mca_runtime::StepStatus;
+
+/// A solved QP.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QpSolution {
+    /// The solution (all variables of the form solved).
+    pub z: Vec<f64>,
+    /// How the solve ended.
+    pub status: StepStatus,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Objective value, the QP's constant included.
+    pub objective: f64,
+}
+
+/// Bounds at or beyond this magnitude are infinite (DESIGN.md, qps.jsonl).
+pub const INFINITE_BOUND: f64 = 1e20;
+
+/// Solves `qp` with Clarabel.
+pub fn solve_qp(qp: &ConeQp, settings: &Settings) -> QpSolution {
+    let n = qp.n;
+    let (mut ri, mut ci, mut vi) = (vec![], vec![], vec![]);
+    for &(i, j, v) in &qp.p_upper {
+        // Clarabel reads the upper triangle only.
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        ri.push(i);
+        ci.push(j);
+        vi.push(v);
+    }
+    let p = CscMatrix::new_from_triplets(n, n, ri, ci, vi);
+
+    // Rows: A z + s = b, s in the cone.
+    let (mut ar, mut ac, mut av, mut b) = (vec![], vec![], vec![], vec![]);
+    let mut row = 0;
+    let mut push_row = |coeffs: &[(usize, f64)], sign: f64, rhs: f64, b: &mut Vec<f64>| {
+        for &(j, c) in coeffs {
+            ar.push(row);
+            ac.push(j);
+            av.push(sign * c);
+        }
+        b.push(rhs);
+        row += 1;
+    };
+    for (r, e) in &qp.eq {
+        push_row(r, 1.0, *e, &mut b);
+    }
+    let mut n_ineq = 0;
+    for bx in &qp.boxes {
+        if bx.hi < INFINITE_BOUND {
+            push_row(&bx.row, 1.0, bx.hi, &mut b);
+            n_ineq += 1;
+        }
+        if bx.lo > -INFINITE_BOUND {
+            push_row(&bx.row, -1.0, -bx.lo, &mut b);
+            n_ineq += 1;
+        }
+    }
+    for d in &qp.discs {
+        // s = (r, g₀z + h₀, g₁z + h₁) ∈ SOC: A rows are (0, −g₀, −g₁), b = (r, h₀, h₁).
+        push_row(&[], 1.0, d.radius, &mut b);
+        push_row(&d.rows[0], -1.0, d.offset[0], &mut b);
+        push_row(&d.rows[1], -1.0, d.offset[1], &mut b);
+    }
+    let m = b.len();
+    let a = CscMatrix::new_from_triplets(m, n, ar, ac, av);
+    let mut cones = vec![SupportedConeT::ZeroConeT(qp.eq.len())];
+    if n_ineq > 0 {
+        cones.push(SupportedConeT::NonnegativeConeT(n_ineq));
+    }
+    cones.extend(qp.discs.iter().map(|_| SupportedConeT::SecondOrderConeT(3)));
+    cones.retain(|c| !matches!(c, SupportedConeT::ZeroConeT(0)));
+
+    let cs = DefaultSettings {
+        verbose: false,
+        max_iter: settings.max_iter,
+        tol_gap_abs: settings.eps,
+        tol_gap_rel: settings.eps,
+        tol_feas: settings.eps,
+        ..DefaultSettings::default()
+    };
+    let mut solver = match DefaultSolver::new(&p, &qp.q, &a, &b, &cones, cs) {
+        Ok(s) => s,
+        Err(_) => {
+            return QpSolution {
+                z: vec![0.0; n],
+                status: StepStatus::NumericalTrouble,
+                iterations: 0,
+                objective: f64::NAN,
+            }
+        }
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    let status = match sol.status {
+        SolverStatus::Solved => StepStatus::Solved,
+        SolverStatus::AlmostSolved => StepStatus::SolvedInaccurate,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => StepStatus::Infeasible,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => StepStatus::IterationCap,
+        _ => StepStatus::NumericalTrouble,
+    };
+    QpSolution {
+        objective: qp.objective(&sol.x),
+        z: sol.x.clone(),
+        status,
+        iterations: sol.iterations,
+    }
+}
+
+/// Solves one MPC step on the reference path; returns the condensed variables (the inputs of
+/// both axes over the horizon) whichever form was solved.
+pub fn solve_step(form: &Formulation, input: &StepInput, settings: &Settings) -> QpSolution {
+    let qp = if settings.sparse { form.sparse(input) } else { form.condensed(input) };
+    let mut sol = solve_qp(&qp, settings);
+    sol.z.truncate(form.n_inputs());
+    sol
+}

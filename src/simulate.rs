@@ -1,0 +1,177 @@
+//! Closed-loop simulation: at every sample the MPC sees the measured plant state and the
+//! previewed references, its first move is applied to the plant for one sample.
+//!
+//! If a step does not solve, the loop goes on with the previous plan shifted by one sample
+//! (the standard MPC fallback: that plan was feasible for the model), or zero jerk once it is
+//! used up; the step's status records it and the summary counts it as a solver failure.
+
+use crate::metrics::{self, Summary};
+use crate::plant::{AxisOutput, ModelPlant, Plant};
+use crate::reference_solver;
+use crate::scenario::Drive;
+use crate::split::{self, AxisReference};
+use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
+use mca_runtime::StepStatus;
+use std::time::Instant;
+
+/// Which solver runs the steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolverKind {
+    /// The generated horizon-specific solver.
+    Generated,
+    /// Clarabel on every step.
+    Reference,
+}
+
+impl SolverKind {
+    /// CLI name.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            SolverKind::Generated => "generated",
+            SolverKind::Reference => "reference",
+        }
+    }
+}
+
+/// Which plant the loop runs on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlantKind {
+    /// The MPC's own triple-integrator model (with exact g·sin θ).
+    Model,
+    /// The hexapod emulator.
+    Emulator,
+}
+
+impl PlantKind {
+    /// CLI name.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            PlantKind::Model => "model",
+            PlantKind::Emulator => "emulator",
+        }
+    }
+}
+
+/// Everything a closed-loop run needs besides the drive.
+#[derive(Clone, Debug)]
+pub struct SimConfig {
+    /// Tuning.
+    pub tuning: Tuning,
+    /// Algorithm.
+    pub algorithm: Algorithm,
+    /// Horizon N, steps.
+    pub horizon: usize,
+    /// Solver.
+    pub solver: SolverKind,
+    /// Plant.
+    pub plant: PlantKind,
+    /// Scaling factor k; `None` takes the tuning's, else the scenario's default.
+    pub scale: Option<f64>,
+    /// Stop after this many steps (the whole drive when `None`).
+    pub max_steps: Option<usize>,
+}
+
+/// A feature the requested configuration needs is not in this build.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct NotAvailable(pub String);
+
+/// One step of the loop, as written to `trace.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceRow {
+    /// Time, s.
+    pub t: f64,
+    /// References per axis `(f̂, â, Ĝ)`, m/s².
+    pub reference: [(f64, f64, f64); 2],
+    /// Plant output per axis at `t` (before this step's input acts).
+    pub plant: [AxisOutput; 2],
+    /// Applied input per axis `[j (m/s³), j_ang (rad/s³)]` over [t, t + dt).
+    pub input: [[f64; 2]; 2],
+    /// Wall-clock time of the solve, µs.
+    pub solve_time_us: f64,
+    /// Solver iterations.
+    pub iterations: u32,
+    /// Step status.
+    pub status: StepStatus,
+}
+
+/// Result of a run.
+#[derive(Clone, Debug)]
+pub struct SimResult {
+    /// Per-step trace.
+    pub trace: Vec<TraceRow>,
+    /// The summary (DESIGN.md's `summary.json`).
+    pub summary: Summary,
+}
+
+/// The scaling factor a run uses.
+pub fn scale_for(drive: &Drive, cfg: &SimConfig) -> f64 {
+    cfg.scale.or(cfg.tuning.scaling.k).unwrap_or(drive.default_scale)
+}
+
+/// Runs the closed loop over `drive`.
+pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailable> {
+    if cfg.solver == SolverKind::Generated {
+        return Err(NotAvailable(
+            "--solver generated: the generated solver is not built yet; use --solver reference".into(),
+        ));
+    }
+    if cfg.plant == PlantKind::Emulator {
+        return Err(NotAvailable(
+            "--plant emulator: the hexapod emulator is not built yet; use --plant model".into(),
+        ));
+    }
+    let tuning = &cfg.tuning;
+    let k = scale_for(drive, cfg);
+    let refs = split::references(drive, k, &tuning.filter);
+    let form = Formulation::new(tuning, cfg.algorithm, cfg.horizon);
+    let mut plant = ModelPlant::new(tuning.dt);
+    let steps = cfg.max_steps.map_or(drive.len(), |m| m.min(drive.len()));
+    let mut trace = Vec::with_capacity(steps);
+    let mut plan: Vec<f64> = vec![0.0; form.n_inputs()];
+    let mut plan_age = 0usize;
+
+    for i in 0..steps {
+        let out = plant.output();
+        let input = StepInput {
+            x0: [out[0].state(), out[1].state()],
+            preview: [refs[0].preview(i, form.n), refs[1].preview(i, form.n)],
+        };
+        let started = Instant::now();
+        let sol = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
+        let solve_time_us = started.elapsed().as_secs_f64() * 1e6;
+        let u = if sol.status.is_solved() {
+            plan = sol.z;
+            plan_age = 0;
+            form.first_move(&plan)
+        } else {
+            plan_age += 1;
+            shifted_move(&form, &plan, plan_age)
+        };
+        trace.push(TraceRow {
+            t: drive.t0 + i as f64 * drive.dt,
+            reference: [at(&refs[0], i), at(&refs[1], i)],
+            plant: out,
+            input: u,
+            solve_time_us,
+            iterations: sol.iterations,
+            status: sol.status,
+        });
+        plant.step(u);
+    }
+    let summary = metrics::summarize(drive, cfg, k, &trace);
+    Ok(SimResult { trace, summary })
+}
+
+fn at(r: &AxisReference, i: usize) -> (f64, f64, f64) {
+    (r.f[i], r.a[i], r.g[i])
+}
+
+/// Move `age` samples into the last good plan, zero jerk once the plan is used up.
+fn shifted_move(form: &Formulation, plan: &[f64], age: usize) -> [[f64; 2]; 2] {
+    if age >= form.n {
+        return [[0.0; 2]; 2];
+    }
+    let at = |ax, i| plan.get(form.input_index(ax, age, i)).copied().unwrap_or(0.0);
+    [[at(0, 0), at(0, 1)], [at(1, 0), at(1, 1)]]
+}

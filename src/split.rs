@@ -1,0 +1,60 @@
+//! References of the MPC: scaling and the frequency split (paper, "Methodology").
+//!
+//! `f̂ = k·a_veh`; the low-pass part `Ĝ = LP(f̂)` is the tilt-coordination reference and the
+//! high-pass part is its exact complement `â = f̂ − Ĝ`, so `â + Ĝ = f̂` holds to the last bit
+//! of rounding. The low-pass is a Butterworth of the tuning's order at the cut-off, causal by
+//! default, zero-phase on request (the drive is known in advance).
+
+use crate::filter::LowPass;
+use crate::scenario::Drive;
+use mca_codegen::tuning::Filter;
+use mca_codegen::AxisPreview;
+
+/// The references of one axis over the whole drive, m/s².
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxisReference {
+    /// Scaled specific force f̂.
+    pub f: Vec<f64>,
+    /// High-pass part â.
+    pub a: Vec<f64>,
+    /// Low-pass part Ĝ.
+    pub g: Vec<f64>,
+}
+
+/// Splits a scaled reference `f` into `(â, Ĝ)`.
+pub fn split(f: &[f64], filter: &Filter, dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let g = if filter.zero_phase {
+        // Settle for many time constants of the cut-off.
+        LowPass::butterworth_zero_phase(filter.order, filter.cutoff_hz, dt)
+            .apply_zero_phase(f, 10.0 / filter.cutoff_hz)
+    } else {
+        LowPass::butterworth(filter.order, filter.cutoff_hz, dt).apply(f)
+    };
+    let a = f.iter().zip(&g).map(|(f, g)| f - g).collect();
+    (a, g)
+}
+
+impl AxisReference {
+    /// Scales the vehicle acceleration by `k` and splits it.
+    pub fn new(a_veh: &[f64], k: f64, filter: &Filter, dt: f64) -> Self {
+        let f: Vec<f64> = a_veh.iter().map(|a| k * a).collect();
+        let (a, g) = split(&f, filter, dt);
+        Self { f, a, g }
+    }
+
+    /// The preview seen at step `i`: samples i+1 ..= i+N, the last sample held past the end.
+    pub fn preview(&self, i: usize, n: usize) -> AxisPreview {
+        let pick = |v: &Vec<f64>| -> Vec<f64> {
+            (i + 1..=i + n).map(|j| v[j.min(v.len() - 1)]).collect()
+        };
+        AxisPreview { f: pick(&self.f), a: pick(&self.a), g: pick(&self.g) }
+    }
+}
+
+/// The references of both axes of a drive.
+pub fn references(drive: &Drive, k: f64, filter: &Filter) -> [AxisReference; 2] {
+    [
+        AxisReference::new(&drive.a_long, k, filter, drive.dt),
+        AxisReference::new(&drive.a_lat, k, filter, drive.dt),
+    ]
+}
