@@ -74,7 +74,10 @@ pub struct DriveSamples {
 
 /// Reads a drive file.
 pub fn read(path: &Path) -> Result<DriveSamples, DriveError> {
-    let text = std::fs::read(path).map_err(|source| DriveError::Io { path: path.into(), source })?;
+    let text = std::fs::read(path).map_err(|source| DriveError::Io {
+        path: path.into(),
+        source,
+    })?;
     parse(&text, path)
 }
 
@@ -95,13 +98,24 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<DriveSamples, DriveError> {
     let names = ["t", "a_long", "a_lat"];
     let mut idx = [0usize; 3];
     for (slot, name) in idx.iter_mut().zip(names) {
-        *slot = header.iter().position(|h| h == name).ok_or_else(|| DriveError::MissingColumn {
-            path: path.into(),
-            column: name.into(),
-            found: if found.is_empty() { "nothing".into() } else { found.clone() },
-        })?;
+        *slot = header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| DriveError::MissingColumn {
+                path: path.into(),
+                column: name.into(),
+                found: if found.is_empty() {
+                    "nothing".into()
+                } else {
+                    found.clone()
+                },
+            })?;
     }
-    let mut out = DriveSamples { t: vec![], a_long: vec![], a_lat: vec![] };
+    let mut out = DriveSamples {
+        t: vec![],
+        a_long: vec![],
+        a_lat: vec![],
+    };
     for rec in rdr.records() {
         let rec = rec.map_err(csv_err)?;
         let line = rec.position().map_or(0, |p| p.line());
@@ -121,7 +135,9 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<DriveSamples, DriveError> {
             if text.is_empty() {
                 return Err(cell("empty cell".into()));
             }
-            let x: f64 = text.parse().map_err(|_| cell(format!("`{text}` is not a number")))?;
+            let x: f64 = text
+                .parse()
+                .map_err(|_| cell(format!("`{text}` is not a number")))?;
             if !x.is_finite() {
                 return Err(cell(format!("`{text}` is not a finite number")));
             }
@@ -143,8 +159,14 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<DriveSamples, DriveError> {
         out.a_lat.push(vals[2]);
     }
     match out.t.len() {
-        0 => Err(DriveError::Empty { path: path.into(), message: "no data rows after the header".into() }),
-        1 => Err(DriveError::Empty { path: path.into(), message: "a single data row: a drive needs at least two samples".into() }),
+        0 => Err(DriveError::Empty {
+            path: path.into(),
+            message: "no data rows after the header".into(),
+        }),
+        1 => Err(DriveError::Empty {
+            path: path.into(),
+            message: "a single data row: a drive needs at least two samples".into(),
+        }),
         _ => Ok(out),
     }
 }

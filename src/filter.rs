@@ -38,12 +38,18 @@ impl LowPass {
             let g = k * k / a0;
             sections.push(Section {
                 b: [g, 2.0 * g, g],
-                a: [(2.0 * k * k - 2.0) / a0, (1.0 - 2.0 * zeta * k + k * k) / a0],
+                a: [
+                    (2.0 * k * k - 2.0) / a0,
+                    (1.0 - 2.0 * zeta * k + k * k) / a0,
+                ],
             });
         }
         if order % 2 == 1 {
             let g = k / (1.0 + k);
-            sections.push(Section { b: [g, g, 0.0], a: [(k - 1.0) / (k + 1.0), 0.0] });
+            sections.push(Section {
+                b: [g, g, 0.0],
+                a: [(k - 1.0) / (k + 1.0), 0.0],
+            });
         }
         Self { sections, dt }
     }

@@ -18,3 +18,8 @@ pub mod split;
 pub mod trace;
 
 pub use mca_codegen::{Algorithm, Formulation, Tuning};
+
+/// What `build.rs` generated from the tuning file.
+pub mod generated {
+    include!(concat!(env!("OUT_DIR"), "/horizons.rs"));
+}

@@ -10,7 +10,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "mca", version, about = "MPC motion cueing for driving-simulator motion platforms")]
+#[command(
+    name = "mca",
+    version,
+    about = "MPC motion cueing for driving-simulator motion platforms"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -93,7 +97,10 @@ enum Error {
     #[error("{0}")]
     Usage(String),
     #[error("{path}: {source}")]
-    Output { path: PathBuf, source: std::io::Error },
+    Output {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 impl Error {
@@ -116,11 +123,16 @@ fn load_tuning(path: Option<&Path>) -> Result<Tuning, Error> {
 fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
     let tuning = load_tuning(a.tuning.as_deref())?;
     if !(2..=1000).contains(&a.horizon) {
-        return Err(Error::Usage(format!("--horizon {}: must be between 2 and 1000 steps", a.horizon)));
+        return Err(Error::Usage(format!(
+            "--horizon {}: must be between 2 and 1000 steps",
+            a.horizon
+        )));
     }
     if let Some(k) = a.scale {
         if !(k.is_finite() && k > 0.0) {
-            return Err(Error::Usage(format!("--scale {k}: must be a finite number > 0")));
+            return Err(Error::Usage(format!(
+                "--scale {k}: must be a finite number > 0"
+            )));
         }
     }
     let drive = scenario::load(&a.scenario, tuning.dt)?;
@@ -143,12 +155,21 @@ fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
         max_steps: None,
     };
     let result = simulate::simulate(&drive, &cfg).map_err(|e| Error::Usage(e.0))?;
-    std::fs::create_dir_all(&a.out).map_err(|source| Error::Output { path: a.out.clone(), source })?;
+    std::fs::create_dir_all(&a.out).map_err(|source| Error::Output {
+        path: a.out.clone(),
+        source,
+    })?;
     let out = |name: &str| a.out.join(name);
-    trace::write_trace(&out("trace.csv"), &result.trace)
-        .map_err(|source| Error::Output { path: out("trace.csv"), source })?;
-    trace::write_summary(&out("summary.json"), &result.summary)
-        .map_err(|source| Error::Output { path: out("summary.json"), source })?;
+    trace::write_trace(&out("trace.csv"), &result.trace).map_err(|source| Error::Output {
+        path: out("trace.csv"),
+        source,
+    })?;
+    trace::write_summary(&out("summary.json"), &result.summary).map_err(|source| {
+        Error::Output {
+            path: out("summary.json"),
+            source,
+        }
+    })?;
     let s = &result.summary;
     println!(
         "{} {} N={} k={}: rmse long {:.4} lat {:.4} total {:.4} m/s²; violations {}; failures {}; solve median {:.0} µs; wrote {}",
@@ -171,15 +192,26 @@ fn recommend_cmd(spec: &str, tuning: Option<&Path>) -> Result<(), Error> {
     let tuning = load_tuning(tuning)?;
     let drive = scenario::load(spec, tuning.dt)?;
     let [long, lat, both] = scale::recommend_drive(&drive, &tuning.limits);
-    println!("scenario {} ({} s at dt = {} s)", drive.name, drive.duration(), drive.dt);
-    println!("{:<6} {:>10} {:>12} {:>8} {:>8} {:>10}", "axis", "max|f|", "max|df/dt|", "k_theta", "k_omega", "suggested");
+    println!(
+        "scenario {} ({} s at dt = {} s)",
+        drive.name,
+        drive.duration(),
+        drive.dt
+    );
+    println!(
+        "{:<6} {:>10} {:>12} {:>8} {:>8} {:>10}",
+        "axis", "max|f|", "max|df/dt|", "k_theta", "k_omega", "suggested"
+    );
     for (name, r) in [("long", long), ("lat", lat), ("both", both)] {
         println!(
             "{:<6} {:>10.4} {:>12.4} {:>8.4} {:>8.4} {:>10.4}",
             name, r.max_f, r.max_df, r.k_theta, r.k_omega, r.suggested
         );
     }
-    println!("suggested scale k = {:.4} (the smaller of k_theta and k_omega over both axes)", both.suggested);
+    println!(
+        "suggested scale k = {:.4} (the smaller of k_theta and k_omega over both axes)",
+        both.suggested
+    );
     Ok(())
 }
 

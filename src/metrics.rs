@@ -126,8 +126,10 @@ fn excesses(tuning: &Tuning, p: &[AxisOutput; 2]) -> Margins {
         v: max_over(&|o| o.trans.v.abs()) - l.v,
         a: max_over(&|o| o.trans.a.abs()) - l.a,
         s: max_over(&|o| o.trans.p.abs()) - l.s,
-        theta_brk_deg: max_over(&|o| (tb[0] * o.tilt.p + tb[1] * o.tilt.v + tb[2] * o.tilt.a).abs())
-            .to_degrees()
+        theta_brk_deg: max_over(&|o| {
+            (tb[0] * o.tilt.p + tb[1] * o.tilt.v + tb[2] * o.tilt.a).abs()
+        })
+        .to_degrees()
             - tuning.braking.theta_deg,
         s_brk_radius: s_brk(&p[0]).hypot(s_brk(&p[1])) - tuning.braking.radius,
     }
@@ -151,7 +153,10 @@ pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow])
     let rmse_axis = |ax: usize| rmse(trace.iter().map(|r| r.plant[ax].f - r.reference[ax].0));
     let (rmse_long, rmse_lat) = (rmse_axis(0), rmse_axis(1));
     let max_of = |f: &dyn Fn(&AxisOutput) -> f64| {
-        trace.iter().flat_map(|r| r.plant.iter().map(f)).fold(0.0, f64::max)
+        trace
+            .iter()
+            .flat_map(|r| r.plant.iter().map(f))
+            .fold(0.0, f64::max)
     };
     // Worst excess per limit over the run; the margin is its negative.
     let mut worst = Margins {
@@ -186,7 +191,9 @@ pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow])
     let iters: Vec<f64> = trace.iter().map(|r| r.iterations as f64).collect();
     let mut status_counts = BTreeMap::new();
     for r in trace {
-        *status_counts.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+        *status_counts
+            .entry(r.status.as_str().to_string())
+            .or_insert(0) += 1;
     }
     Summary {
         scenario: drive.name.clone(),
@@ -201,8 +208,14 @@ pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow])
         max_abs_s: max_of(&|o| o.trans.p.abs()),
         max_abs_theta_deg: max_of(&|o| o.tilt.p.abs()).to_degrees(),
         max_abs_omega_deg_s: max_of(&|o| o.tilt.v.abs()).to_degrees(),
-        max_disp_radius: trace.iter().map(|r| r.plant[0].trans.p.hypot(r.plant[1].trans.p)).fold(0.0, f64::max),
-        constraint_violations: trace.iter().filter(|r| violates(&cfg.tuning, &r.plant)).count(),
+        max_disp_radius: trace
+            .iter()
+            .map(|r| r.plant[0].trans.p.hypot(r.plant[1].trans.p))
+            .fold(0.0, f64::max),
+        constraint_violations: trace
+            .iter()
+            .filter(|r| violates(&cfg.tuning, &r.plant))
+            .count(),
         solve_time_total_s: times.iter().sum::<f64>() * 1e-6,
         solve_time_median_us: quantile(&times, 0.5),
         solve_time_p99_us: quantile(&times, 0.99),

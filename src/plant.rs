@@ -21,7 +21,14 @@ pub struct AxisOutput {
 impl AxisOutput {
     /// The axis state `[s, v, a, θ, ω, α]` as the MPC takes it.
     pub fn state(&self) -> [f64; 6] {
-        [self.trans.p, self.trans.v, self.trans.a, self.tilt.p, self.tilt.v, self.tilt.a]
+        [
+            self.trans.p,
+            self.trans.v,
+            self.trans.a,
+            self.tilt.p,
+            self.tilt.v,
+            self.tilt.a,
+        ]
     }
 }
 
@@ -43,7 +50,10 @@ pub struct ModelPlant {
 impl ModelPlant {
     /// At rest in the neutral position, with sample time `dt` (s).
     pub fn new(dt: f64) -> Self {
-        Self { chain: Chain::new(dt), axes: Default::default() }
+        Self {
+            chain: Chain::new(dt),
+            axes: Default::default(),
+        }
     }
 }
 
@@ -51,7 +61,12 @@ impl Plant for ModelPlant {
     fn output(&self) -> [AxisOutput; 2] {
         self.axes.map(|(trans, tilt)| {
             let g = GRAVITY * tilt.p.sin();
-            AxisOutput { trans, tilt, f: trans.a + g, g }
+            AxisOutput {
+                trans,
+                tilt,
+                f: trans.a + g,
+                g,
+            }
         })
     }
 

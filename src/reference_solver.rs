@@ -2,9 +2,7 @@
 //! solver for cone programs, with the displacement disc as a true second-order cone.
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use mca_codegen::tuning::ReferenceSolver as Settings;
 use mca_codegen::{ConeQp, Formulation, StepInput};
 use mca_runtime::StepStatus;
@@ -103,7 +101,9 @@ pub fn solve_qp(qp: &ConeQp, settings: &Settings) -> QpSolution {
     let status = match sol.status {
         SolverStatus::Solved => StepStatus::Solved,
         SolverStatus::AlmostSolved => StepStatus::SolvedInaccurate,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => StepStatus::Infeasible,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            StepStatus::Infeasible
+        }
         SolverStatus::MaxIterations | SolverStatus::MaxTime => StepStatus::IterationCap,
         _ => StepStatus::NumericalTrouble,
     };
@@ -118,7 +118,11 @@ pub fn solve_qp(qp: &ConeQp, settings: &Settings) -> QpSolution {
 /// Solves one MPC step on the reference path; returns the condensed variables (the inputs of
 /// both axes over the horizon) whichever form was solved.
 pub fn solve_step(form: &Formulation, input: &StepInput, settings: &Settings) -> QpSolution {
-    let qp = if settings.sparse { form.sparse(input) } else { form.condensed(input) };
+    let qp = if settings.sparse {
+        form.sparse(input)
+    } else {
+        form.condensed(input)
+    };
     let mut sol = solve_qp(&qp, settings);
     sol.z.truncate(form.n_inputs());
     sol

@@ -27,11 +27,19 @@ pub struct Recommendation {
 /// Recommendation from the samples `f` at sample time `dt`, for the platform `limits`.
 pub fn recommend(f: &[f64], dt: f64, limits: &Limits) -> Recommendation {
     let max_f = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let max_df = f.windows(2).fold(0.0f64, |m, w| m.max(((w[1] - w[0]) / dt).abs()));
+    let max_df = f
+        .windows(2)
+        .fold(0.0f64, |m, w| m.max(((w[1] - w[0]) / dt).abs()));
     let theta = limits.theta();
     let k_theta = GRAVITY * theta.sin() / max_f;
     let k_omega = limits.omega() * GRAVITY * theta.cos() / max_df;
-    Recommendation { max_f, max_df, k_theta, k_omega, suggested: k_theta.min(k_omega) }
+    Recommendation {
+        max_f,
+        max_df,
+        k_theta,
+        k_omega,
+        suggested: k_theta.min(k_omega),
+    }
 }
 
 /// Recommendation per axis `[long, lat]` and for the drive (both axes together).

@@ -50,7 +50,9 @@ pub const BUILTIN: [&str; 3] = ["step", "multisine", "slalom"];
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// Neither a built-in name nor a file.
-    #[error("unknown scenario `{0}`: expected step, multisine, slalom or the path of a .csv drive file")]
+    #[error(
+        "unknown scenario `{0}`: expected step, multisine, slalom or the path of a .csv drive file"
+    )]
     Unknown(String),
     /// The drive file is malformed.
     #[error(transparent)]
@@ -69,7 +71,14 @@ pub fn load(spec: &str, dt: f64) -> Result<Drive, ScenarioError> {
     }
     let samples = drive::read(path)?;
     let (t0, a_long, a_lat) = samples.resample(dt);
-    Ok(Drive { name: spec.into(), t0, dt, a_long, a_lat, default_scale: 1.0 })
+    Ok(Drive {
+        name: spec.into(),
+        t0,
+        dt,
+        a_long,
+        a_lat,
+        default_scale: 1.0,
+    })
 }
 
 /// A built-in scenario at sample time `dt`, or `None` for an unknown name.
@@ -82,7 +91,14 @@ pub fn builtin(name: &str, dt: f64) -> Option<Drive> {
     };
     let count = (duration / dt).round() as usize + 1;
     let (a_long, a_lat) = (0..count).map(|i| f(i as f64 * dt)).unzip();
-    Some(Drive { name: name.into(), t0: 0.0, dt, a_long, a_lat, default_scale: scale })
+    Some(Drive {
+        name: name.into(),
+        t0: 0.0,
+        dt,
+        a_long,
+        a_lat,
+        default_scale: scale,
+    })
 }
 
 /// The paper's step: 0.8 m/s² from 5 s to 13 s, zero otherwise.
@@ -128,7 +144,11 @@ pub fn slalom(t: f64) -> (f64, f64) {
         }
     };
     let env = ramp(t, 3.0, 3.0) * (1.0 - ramp(t, 44.0, 3.0));
-    let a_lat = if t >= 3.0 { 4.0 * env * (2.0 * PI * 0.2 * (t - 3.0)).sin() } else { 0.0 };
+    let a_lat = if t >= 3.0 {
+        4.0 * env * (2.0 * PI * 0.2 * (t - 3.0)).sin()
+    } else {
+        0.0
+    };
     let a_long = 1.5 * bump(0.0, 3.0) - 0.1 * a_lat * a_lat / 4.0 - 2.0 * bump(46.0, 50.0);
     (a_long, a_lat)
 }

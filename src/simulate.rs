@@ -106,14 +106,17 @@ pub struct SimResult {
 
 /// The scaling factor a run uses.
 pub fn scale_for(drive: &Drive, cfg: &SimConfig) -> f64 {
-    cfg.scale.or(cfg.tuning.scaling.k).unwrap_or(drive.default_scale)
+    cfg.scale
+        .or(cfg.tuning.scaling.k)
+        .unwrap_or(drive.default_scale)
 }
 
 /// Runs the closed loop over `drive`.
 pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailable> {
     if cfg.solver == SolverKind::Generated {
         return Err(NotAvailable(
-            "--solver generated: the generated solver is not built yet; use --solver reference".into(),
+            "--solver generated: the generated solver is not built yet; use --solver reference"
+                .into(),
         ));
     }
     if cfg.plant == PlantKind::Emulator {
@@ -172,6 +175,10 @@ fn shifted_move(form: &Formulation, plan: &[f64], age: usize) -> [[f64; 2]; 2] {
     if age >= form.n {
         return [[0.0; 2]; 2];
     }
-    let at = |ax, i| plan.get(form.input_index(ax, age, i)).copied().unwrap_or(0.0);
+    let at = |ax, i| {
+        plan.get(form.input_index(ax, age, i))
+            .copied()
+            .unwrap_or(0.0)
+    };
     [[at(0, 0), at(0, 1)], [at(1, 0), at(1, 1)]]
 }

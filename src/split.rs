@@ -44,10 +44,13 @@ impl AxisReference {
 
     /// The preview seen at step `i`: samples i+1 ..= i+N, the last sample held past the end.
     pub fn preview(&self, i: usize, n: usize) -> AxisPreview {
-        let pick = |v: &Vec<f64>| -> Vec<f64> {
-            (i + 1..=i + n).map(|j| v[j.min(v.len() - 1)]).collect()
-        };
-        AxisPreview { f: pick(&self.f), a: pick(&self.a), g: pick(&self.g) }
+        let pick =
+            |v: &Vec<f64>| -> Vec<f64> { (i + 1..=i + n).map(|j| v[j.min(v.len() - 1)]).collect() };
+        AxisPreview {
+            f: pick(&self.f),
+            a: pick(&self.a),
+            g: pick(&self.g),
+        }
     }
 }
 

@@ -11,7 +11,17 @@ pub fn header() -> Vec<String> {
     let mut h = vec!["t".to_string()];
     for ax in ["long", "lat"] {
         for c in [
-            "f_ref", "a_ref", "G_ref", "f", "a", "G", "s", "v", "theta_deg", "omega_deg_s", "j",
+            "f_ref",
+            "a_ref",
+            "G_ref",
+            "f",
+            "a",
+            "G",
+            "s",
+            "v",
+            "theta_deg",
+            "omega_deg_s",
+            "j",
             "j_ang_deg_s3",
         ] {
             h.push(format!("{c}_{ax}"));

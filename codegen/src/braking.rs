@@ -15,7 +15,11 @@ pub fn s_brk(b: &Braking) -> [f64; 3] {
 
 /// Coefficients `[c_θ, c_ω, c_α]` of θ_brk over the tilt chain `[θ, ω, α]`.
 pub fn theta_brk(b: &Braking) -> [f64; 3] {
-    [1.0, b.c_omega * b.t_theta, 0.5 * b.c_u * b.t_theta * b.t_theta]
+    [
+        1.0,
+        b.c_omega * b.t_theta,
+        0.5 * b.c_u * b.t_theta * b.t_theta,
+    ]
 }
 
 #[cfg(test)]

@@ -125,11 +125,23 @@ impl Formulation {
             .iter()
             .map(|&q| (q, PredictionMap::new(&q.functional(tuning), n, tuning.dt)))
             .collect();
-        let gram = [Quantity::F, Quantity::G, Quantity::A, Quantity::S, Quantity::Theta]
-            .iter()
-            .map(|q| (*q, maps[q].m.transpose() * &maps[q].m))
-            .collect();
-        Self { tuning: tuning.clone(), algorithm, n, maps, gram }
+        let gram = [
+            Quantity::F,
+            Quantity::G,
+            Quantity::A,
+            Quantity::S,
+            Quantity::Theta,
+        ]
+        .iter()
+        .map(|q| (*q, maps[q].m.transpose() * &maps[q].m))
+        .collect();
+        Self {
+            tuning: tuning.clone(),
+            algorithm,
+            n,
+            maps,
+            gram,
+        }
     }
 
     /// Number of decision variables of the condensed form (the inputs of both axes).
@@ -144,7 +156,9 @@ impl Formulation {
 
     /// The washout weights used at this step for each axis, from the measured state.
     pub fn washout(&self, input: &StepInput) -> [WashoutWeights; AXES] {
-        input.x0.map(|x| washout::weights(x[0], x[3], &self.tuning.washout))
+        input
+            .x0
+            .map(|x| washout::weights(x[0], x[3], &self.tuning.washout))
     }
 
     /// Symmetric box limits per axis: `(quantity, bound)` with `|quantity| ≤ bound`.
@@ -156,19 +170,42 @@ impl Formulation {
             (Quantity::V, l.v),
             (Quantity::A, l.a),
             (Quantity::S, l.s),
-            (Quantity::ThetaBrk, self.tuning.braking.theta_deg.to_radians()),
+            (
+                Quantity::ThetaBrk,
+                self.tuning.braking.theta_deg.to_radians(),
+            ),
         ]
     }
 
     fn terms(&self, w: WashoutWeights) -> Vec<Term> {
         let tw = &self.tuning.weights;
-        let mut terms = vec![Term { quantity: Quantity::F, weight: tw.w_f, target: Target::F }];
+        let mut terms = vec![Term {
+            quantity: Quantity::F,
+            weight: tw.w_f,
+            target: Target::F,
+        }];
         if self.algorithm == Algorithm::FrequencySplitting {
-            terms.push(Term { quantity: Quantity::G, weight: tw.w_g, target: Target::G });
-            terms.push(Term { quantity: Quantity::A, weight: tw.w_a, target: Target::A });
+            terms.push(Term {
+                quantity: Quantity::G,
+                weight: tw.w_g,
+                target: Target::G,
+            });
+            terms.push(Term {
+                quantity: Quantity::A,
+                weight: tw.w_a,
+                target: Target::A,
+            });
         }
-        terms.push(Term { quantity: Quantity::S, weight: w.w_s, target: Target::Zero });
-        terms.push(Term { quantity: Quantity::Theta, weight: w.w_theta, target: Target::Zero });
+        terms.push(Term {
+            quantity: Quantity::S,
+            weight: w.w_s,
+            target: Target::Zero,
+        });
+        terms.push(Term {
+            quantity: Quantity::Theta,
+            weight: w.w_theta,
+            target: Target::Zero,
+        });
         terms
     }
 
@@ -190,7 +227,11 @@ impl Formulation {
         let scale = 1.0 / n as f64;
         let washout = self.washout(input);
         let tw = &self.tuning.weights;
-        let mut qp = ConeQp { n: AXES * nu, q: vec![0.0; AXES * nu], ..Default::default() };
+        let mut qp = ConeQp {
+            n: AXES * nu,
+            q: vec![0.0; AXES * nu],
+            ..Default::default()
+        };
 
         for (ax, (x0, prev)) in input.x0.iter().zip(&input.preview).enumerate() {
             let off = ax * nu;
@@ -269,19 +310,25 @@ impl Formulation {
         let tw = &self.tuning.weights;
         let chain = Chain::new(self.tuning.dt);
         let nvar = self.n_inputs() + AXES * NX * n;
-        let mut qp = ConeQp { n: nvar, q: vec![0.0; nvar], ..Default::default() };
+        let mut qp = ConeQp {
+            n: nvar,
+            q: vec![0.0; nvar],
+            ..Default::default()
+        };
 
         for (ax, (x0, prev)) in input.x0.iter().zip(&input.preview).enumerate() {
             for k in 0..n {
                 let ju = self.input_index(ax, k, 0);
                 qp.p_upper.push((ju, ju, 2.0 * scale * tw.w_j));
-                qp.p_upper.push((ju + 1, ju + 1, 2.0 * scale * tw.w_alpha_j));
+                qp.p_upper
+                    .push((ju + 1, ju + 1, 2.0 * scale * tw.w_alpha_j));
             }
             // Dynamics: x_{k+1} − A x_k − B u_k = 0, per chain (translation 0..3, tilt 3..6).
             for k in 0..n {
                 for (chain_off, input_i) in [(0, 0), (3, 1)] {
                     for r in 0..3 {
-                        let mut row: Row = vec![(self.sparse_state_index(ax, k, chain_off + r), 1.0)];
+                        let mut row: Row =
+                            vec![(self.sparse_state_index(ax, k, chain_off + r), 1.0)];
                         row.push((self.input_index(ax, k, input_i), -chain.b[r]));
                         let mut rhs = 0.0;
                         for c in 0..3 {
@@ -313,7 +360,8 @@ impl Formulation {
                         for j in i..NX {
                             if c[j] != 0.0 {
                                 let zj = self.sparse_state_index(ax, k, j);
-                                qp.p_upper.push((zi, zj, 2.0 * scale * term.weight * c[i] * c[j]));
+                                qp.p_upper
+                                    .push((zi, zj, 2.0 * scale * term.weight * c[i] * c[j]));
                             }
                         }
                     }
@@ -323,7 +371,11 @@ impl Formulation {
             for (quantity, bound) in self.box_limits() {
                 let c = quantity.functional(&self.tuning);
                 for k in 0..n {
-                    qp.boxes.push(BoxRow { row: self.state_row(&c, ax, k), lo: -bound, hi: bound });
+                    qp.boxes.push(BoxRow {
+                        row: self.state_row(&c, ax, k),
+                        lo: -bound,
+                        hi: bound,
+                    });
                 }
             }
         }

@@ -59,7 +59,11 @@ impl ConeQp {
     pub fn objective(&self, z: &[f64]) -> f64 {
         let mut quad = 0.0;
         for &(i, j, v) in &self.p_upper {
-            quad += if i == j { 0.5 * v * z[i] * z[i] } else { v * z[i] * z[j] };
+            quad += if i == j {
+                0.5 * v * z[i] * z[i]
+            } else {
+                v * z[i] * z[j]
+            };
         }
         quad + self.q.iter().zip(z).map(|(a, b)| a * b).sum::<f64>() + self.constant
     }

@@ -106,7 +106,13 @@ pub struct Weights {
 
 impl Default for Weights {
     fn default() -> Self {
-        Self { w_f: 5.0, w_g: 1.0, w_a: 1.0, w_j: 1e-2, w_alpha_j: 1e-3 }
+        Self {
+            w_f: 5.0,
+            w_g: 1.0,
+            w_a: 1.0,
+            w_j: 1e-2,
+            w_alpha_j: 1e-3,
+        }
     }
 }
 
@@ -131,7 +137,14 @@ pub struct Washout {
 
 impl Default for Washout {
     fn default() -> Self {
-        Self { k1: 1.0, k2: 50.0, k3: 0.1, delta: 0.01, s_0: 0.5, theta_0_deg: 30.0 }
+        Self {
+            k1: 1.0,
+            k2: 50.0,
+            k3: 0.1,
+            delta: 0.01,
+            s_0: 0.5,
+            theta_0_deg: 30.0,
+        }
     }
 }
 
@@ -153,7 +166,13 @@ pub struct Limits {
 
 impl Default for Limits {
     fn default() -> Self {
-        Self { omega_deg_s: 3.0, theta_deg: 30.0, v: 7.2, a: 9.81, s: 0.5 }
+        Self {
+            omega_deg_s: 3.0,
+            theta_deg: 30.0,
+            v: 7.2,
+            a: 9.81,
+            s: 0.5,
+        }
     }
 }
 
@@ -191,7 +210,15 @@ pub struct Braking {
 
 impl Default for Braking {
     fn default() -> Self {
-        Self { c_v: 1.0, c_omega: 1.0, c_u: 0.45, t_s: 2.5, t_theta: 0.5, radius: 0.5, theta_deg: 30.0 }
+        Self {
+            c_v: 1.0,
+            c_omega: 1.0,
+            c_u: 0.45,
+            t_s: 2.5,
+            t_theta: 0.5,
+            radius: 0.5,
+            theta_deg: 30.0,
+        }
     }
 }
 
@@ -211,7 +238,11 @@ pub struct Filter {
 
 impl Default for Filter {
     fn default() -> Self {
-        Self { cutoff_hz: 0.5, order: 1, zero_phase: false }
+        Self {
+            cutoff_hz: 0.5,
+            order: 1,
+            zero_phase: false,
+        }
     }
 }
 
@@ -238,30 +269,41 @@ pub struct ReferenceSolver {
 
 impl Default for ReferenceSolver {
     fn default() -> Self {
-        Self { eps: 1e-8, max_iter: 200, sparse: true }
+        Self {
+            eps: 1e-8,
+            max_iter: 200,
+            sparse: true,
+        }
     }
 }
 
 impl Tuning {
     /// Reads and validates a tuning file.
     pub fn from_file(path: &Path) -> Result<Self, TuningError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| TuningError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| TuningError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::from_toml(&text, path)
     }
 
     /// Parses and validates tuning text; `path` names the source in messages.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, TuningError> {
         let tuning: Tuning = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| line_column(text, s.start))
-                .unwrap_or((1, 1));
+            let start = e.span().map_or(0, |s| s.start);
+            let (line, column) = line_column(text, start);
+            let mut message = e.message().trim().replace('\n', " ");
+            // TOML names unknown keys itself; for a wrong value, name the key it belongs to.
+            if let Some(key) = key_at(text, start) {
+                if !message.contains(&key) {
+                    message = format!("key `{key}`: {message}");
+                }
+            }
             TuningError::Parse {
                 path: path.to_path_buf(),
                 line,
                 column,
-                message: e.message().trim().replace('\n', " "),
+                message,
             }
         })?;
         tuning.validate(path)?;
@@ -295,11 +337,19 @@ impl Tuning {
             return Err(err("dt", self.dt.to_string(), "must be at most 0.1 s"));
         }
         if self.horizons.is_empty() {
-            return Err(err("horizons", "[]".into(), "must list at least one horizon"));
+            return Err(err(
+                "horizons",
+                "[]".into(),
+                "must list at least one horizon",
+            ));
         }
         for (i, &n) in self.horizons.iter().enumerate() {
             if !(2..=1000).contains(&n) {
-                return Err(err(&format!("horizons[{i}]"), n.to_string(), "must be between 2 and 1000 steps"));
+                return Err(err(
+                    &format!("horizons[{i}]"),
+                    n.to_string(),
+                    "must be between 2 and 1000 steps",
+                ));
             }
         }
         let w = &self.weights;
@@ -319,7 +369,11 @@ impl Tuning {
         positive("limits.omega_deg_s", l.omega_deg_s)?;
         positive("limits.theta_deg", l.theta_deg)?;
         if l.theta_deg >= 90.0 {
-            return Err(err("limits.theta_deg", l.theta_deg.to_string(), "must be below 90 degrees"));
+            return Err(err(
+                "limits.theta_deg",
+                l.theta_deg.to_string(),
+                "must be below 90 degrees",
+            ));
         }
         positive("limits.v", l.v)?;
         positive("limits.a", l.a)?;
@@ -335,23 +389,61 @@ impl Tuning {
         let f = &self.filter;
         positive("filter.cutoff_hz", f.cutoff_hz)?;
         if f.cutoff_hz >= 0.5 / self.dt {
-            return Err(err("filter.cutoff_hz", f.cutoff_hz.to_string(), "must be below the Nyquist frequency 0.5/dt"));
+            return Err(err(
+                "filter.cutoff_hz",
+                f.cutoff_hz.to_string(),
+                "must be below the Nyquist frequency 0.5/dt",
+            ));
         }
         if !(1..=8).contains(&f.order) {
-            return Err(err("filter.order", f.order.to_string(), "must be between 1 and 8"));
+            return Err(err(
+                "filter.order",
+                f.order.to_string(),
+                "must be between 1 and 8",
+            ));
         }
         if let Some(k) = self.scaling.k {
             positive("scaling.k", k)?;
         }
         let r = &self.reference_solver;
         if !(r.eps.is_finite() && r.eps > 0.0 && r.eps < 1e-2) {
-            return Err(err("reference_solver.eps", r.eps.to_string(), "must be in (0, 1e-2)"));
+            return Err(err(
+                "reference_solver.eps",
+                r.eps.to_string(),
+                "must be in (0, 1e-2)",
+            ));
         }
         if r.max_iter == 0 {
-            return Err(err("reference_solver.max_iter", "0".into(), "must be at least 1"));
+            return Err(err(
+                "reference_solver.max_iter",
+                "0".into(),
+                "must be at least 1",
+            ));
         }
         Ok(())
     }
+}
+
+/// The dotted key (`table.key`) of the `key = value` line holding byte offset `pos`, if any.
+fn key_at(text: &str, pos: usize) -> Option<String> {
+    let pos = pos.min(text.len());
+    let line_start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next()?;
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+        return None;
+    }
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    })
 }
 
 /// 1-based (line, column) of byte offset `pos` in `text`.
@@ -377,7 +469,9 @@ mod tests {
 
     #[test]
     fn unknown_key_is_named_with_its_position() {
-        let e = parse("[weights]\nw_f = 5.0\nw_x = 1.0\n").unwrap_err().to_string();
+        let e = parse("[weights]\nw_f = 5.0\nw_x = 1.0\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("t.toml:3:1:"), "{e}");
         assert!(e.contains("w_x"), "{e}");
     }

@@ -38,7 +38,11 @@ impl ChainState {
 
     /// A state from an array `[p, v, a]`.
     pub const fn from_array(x: [f64; 3]) -> Self {
-        Self { p: x[0], v: x[1], a: x[2] }
+        Self {
+            p: x[0],
+            v: x[1],
+            a: x[2],
+        }
     }
 }
 
@@ -83,7 +87,14 @@ mod tests {
     fn step_matches_closed_form_integration() {
         // Analytic solution of p''' = j from (p0, v0, a0) after time t.
         let (p0, v0, a0, j, dt) = (0.1, -0.3, 0.7, 2.5, 0.01);
-        let x = Chain::new(dt).step(ChainState { p: p0, v: v0, a: a0 }, j);
+        let x = Chain::new(dt).step(
+            ChainState {
+                p: p0,
+                v: v0,
+                a: a0,
+            },
+            j,
+        );
         let p = p0 + v0 * dt + a0 * dt * dt / 2.0 + j * dt * dt * dt / 6.0;
         let v = v0 + a0 * dt + j * dt * dt / 2.0;
         let a = a0 + j * dt;

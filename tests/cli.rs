@@ -1,0 +1,100 @@
+//! `mca simulate` writes the files of DESIGN.md; drive files at other rates are resampled.
+
+use std::process::Command;
+
+#[test]
+fn simulate_writes_summary_and_trace_with_the_contract_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 6 s drive at 50 Hz with an extra column, columns out of order.
+    let mut csv = String::from("a_lat,speed,t,a_long\n");
+    for i in 0..=300 {
+        let t = i as f64 * 0.02;
+        let a = if t > 1.0 { 0.5 } else { 0.0 };
+        csv.push_str(&format!("{},{},{t},{}\n", -a, 20.0, a));
+    }
+    let drive = dir.path().join("d.csv");
+    std::fs::write(&drive, csv).unwrap();
+    let out = dir.path().join("run");
+    let status = Command::new(env!("CARGO_BIN_EXE_mca"))
+        .args([
+            "simulate",
+            "--scenario",
+            drive.to_str().unwrap(),
+            "--algorithm",
+            "benchmark",
+            "--horizon",
+            "30",
+            "--solver",
+            "reference",
+            "--plant",
+            "model",
+            "--scale",
+            "0.5",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "scenario",
+        "algorithm",
+        "horizon",
+        "solver",
+        "plant",
+        "steps",
+        "rmse_long",
+        "rmse_lat",
+        "rmse_total",
+        "max_abs_s",
+        "max_abs_theta_deg",
+        "max_abs_omega_deg_s",
+        "max_disp_radius",
+        "constraint_violations",
+        "solve_time_total_s",
+        "solve_time_median_us",
+        "solve_time_p99_us",
+        "solve_time_max_us",
+        "iterations_median",
+        "iterations_max",
+        "table_hits",
+        "solver_failures",
+    ] {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert_eq!(summary["steps"], 601); // 6 s resampled to 0.01 s
+    assert_eq!(summary["algorithm"], "benchmark");
+    assert_eq!(summary["horizon"], 30);
+    assert_eq!(summary["scale"], 0.5);
+    assert_eq!(summary["constraint_violations"], 0);
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    let mut lines = trace.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header, mca::trace::header());
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 601);
+    // Scaled reference at t = 3 s: 0.5 · 0.5 on the longitudinal axis, the opposite lateral.
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let r = &rows[300];
+    assert!((r[col("f_ref_long")].parse::<f64>().unwrap() - 0.25).abs() < 1e-12);
+    assert!((r[col("f_ref_lat")].parse::<f64>().unwrap() + 0.25).abs() < 1e-12);
+}
+
+#[test]
+fn recommend_scale_prints_the_papers_factors() {
+    let out = Command::new(env!("CARGO_BIN_EXE_mca"))
+        .args(["recommend-scale", "--scenario", "multisine"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    // k_ω = (π/60) g cos 30° / max|ḟ|; the multisine's max|ḟ| is 2π Σ Aᵢfᵢ = 2π·0.54 at t = 0.
+    let k_omega = (std::f64::consts::PI / 60.0) * 9.81 * 30f64.to_radians().cos()
+        / (2.0 * std::f64::consts::PI * 0.54);
+    assert!(
+        text.contains(&format!("suggested scale k = {k_omega:.4}")),
+        "{text}"
+    );
+}

@@ -1,0 +1,89 @@
+//! Closed loop on the model plant: every scenario and algorithm at N = 40 over the full drive,
+//! and every horizon of the paper's study (25 to 150) over the step.
+
+use mca::scenario;
+use mca::simulate::{simulate, PlantKind, SimConfig, SolverKind};
+use mca_codegen::{Algorithm, Tuning};
+
+fn config(algorithm: Algorithm, horizon: usize, steps: Option<usize>) -> SimConfig {
+    SimConfig {
+        tuning: Tuning::default(),
+        algorithm,
+        horizon,
+        solver: SolverKind::Reference,
+        plant: PlantKind::Model,
+        scale: None,
+        max_steps: steps,
+    }
+}
+
+fn check(name: &str, algorithm: Algorithm, horizon: usize, steps: Option<usize>) -> f64 {
+    let drive = scenario::builtin(name, 0.01).unwrap();
+    let run = simulate(&drive, &config(algorithm, horizon, steps)).unwrap();
+    let s = &run.summary;
+    let what = format!("{name} {} N={horizon}", algorithm.as_str());
+    assert_eq!(s.steps, steps.unwrap_or(drive.len()), "{what}");
+    assert_eq!(s.solver_failures, 0, "{what}: {:?}", s.status_counts);
+    assert_eq!(
+        s.constraint_violations, 0,
+        "{what}: margins {:?}",
+        s.margins
+    );
+    // Every margin non-negative (to the violation tolerance), every limit respected.
+    let m = &s.margins;
+    for (k, v) in [
+        ("omega", m.omega_deg_s),
+        ("theta", m.theta_deg),
+        ("v", m.v),
+        ("a", m.a),
+        ("s", m.s),
+        ("theta_brk", m.theta_brk_deg),
+        ("s_brk", m.s_brk_radius),
+    ] {
+        assert!(v > -1e-4, "{what}: margin {k} = {v}");
+    }
+    // Tracking is real: the error is finite and well below the reference's own RMS.
+    let rms_ref = (run
+        .trace
+        .iter()
+        .map(|r| r.reference[0].0.powi(2) + r.reference[1].0.powi(2))
+        .sum::<f64>()
+        / run.trace.len() as f64)
+        .sqrt();
+    assert!(
+        s.rmse_total.is_finite() && s.rmse_total < 0.6 * rms_ref,
+        "{what}: {} vs {rms_ref}",
+        s.rmse_total
+    );
+    s.rmse_total
+}
+
+#[test]
+fn step_both_algorithms_full_drive() {
+    let fs = check("step", Algorithm::FrequencySplitting, 40, None);
+    let bm = check("step", Algorithm::Benchmark, 40, None);
+    // The paper's headline on the step: frequency splitting tracks better.
+    assert!(fs < bm, "fs {fs} vs benchmark {bm}");
+}
+
+#[test]
+fn multisine_both_algorithms_full_drive() {
+    let fs = check("multisine", Algorithm::FrequencySplitting, 40, None);
+    let bm = check("multisine", Algorithm::Benchmark, 40, None);
+    assert!(fs < bm, "fs {fs} vs benchmark {bm}");
+}
+
+#[test]
+fn slalom_both_algorithms_full_drive() {
+    check("slalom", Algorithm::FrequencySplitting, 40, None);
+    check("slalom", Algorithm::Benchmark, 40, None);
+}
+
+#[test]
+fn every_horizon_of_the_study_runs() {
+    // The step's onset (5 s) and two seconds of tilt-rate saturation.
+    for n in [25, 30, 35, 50, 100, 150] {
+        check("step", Algorithm::FrequencySplitting, n, Some(700));
+    }
+    check("step", Algorithm::Benchmark, 150, Some(700));
+}
