@@ -30,7 +30,10 @@ fn step_problem(n: usize) -> (Formulation, StepInput) {
         x0: [row.plant[0].state(), row.plant[1].state()],
         preview: [refs[0].preview(800, n), refs[1].preview(800, n)],
     };
-    (Formulation::new(&tuning, Algorithm::FrequencySplitting, n), input)
+    (
+        Formulation::new(&tuning, Algorithm::FrequencySplitting, n),
+        input,
+    )
 }
 
 fn bench(c: &mut Criterion) {
@@ -38,8 +41,12 @@ fn bench(c: &mut Criterion) {
     let (form, input) = step_problem(40);
     let mut g = c.benchmark_group("reference_step_n40");
     g.sample_size(10);
-    g.bench_function("clarabel_sparse", |b| b.iter(|| solve_qp(black_box(&form.sparse(&input)), &settings)));
-    g.bench_function("clarabel_condensed", |b| b.iter(|| solve_qp(black_box(&form.condensed(&input)), &settings)));
+    g.bench_function("clarabel_sparse", |b| {
+        b.iter(|| solve_qp(black_box(&form.sparse(&input)), &settings))
+    });
+    g.bench_function("clarabel_condensed", |b| {
+        b.iter(|| solve_qp(black_box(&form.condensed(&input)), &settings))
+    });
     g.finish();
 }
 

@@ -9,13 +9,27 @@ use mca::simulate::{simulate, PlantKind, SimConfig, SimResult, SolverKind};
 use mca_codegen::{Algorithm, Tuning};
 
 /// Paper's RMSE at N = 40 (benchmark, frequency splitting), m/s².
-const PAPER: [(&str, f64, f64); 3] = [("step", 0.0657, 0.0557), ("multisine", 0.0882, 0.0085), ("slalom", 0.2165, 0.2031)];
+const PAPER: [(&str, f64, f64); 3] = [
+    ("step", 0.0657, 0.0557),
+    ("multisine", 0.0882, 0.0085),
+    ("slalom", 0.2165, 0.2031),
+];
 
 /// Sign changes of θ_long and its peak-to-peak (°) over the rest after the step (t ≥ 15 s).
 fn rest_oscillation(r: &SimResult) -> (usize, f64) {
-    let th: Vec<f64> = r.trace.iter().filter(|x| x.t >= 15.0).map(|x| x.plant[0].tilt.p.to_degrees()).collect();
-    let changes = th.windows(2).filter(|w| (w[0] > 0.0) != (w[1] > 0.0)).count();
-    let (lo, hi) = th.iter().fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
+    let th: Vec<f64> = r
+        .trace
+        .iter()
+        .filter(|x| x.t >= 15.0)
+        .map(|x| x.plant[0].tilt.p.to_degrees())
+        .collect();
+    let changes = th
+        .windows(2)
+        .filter(|w| (w[0] > 0.0) != (w[1] > 0.0))
+        .count();
+    let (lo, hi) = th
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
     (changes, hi - lo)
 }
 
@@ -29,16 +43,24 @@ fn main() {
         .unwrap_or(40);
     let jobs: Vec<(&str, Algorithm)> = PAPER
         .iter()
-        .flat_map(|(s, _, _)| [(*s, Algorithm::Benchmark), (*s, Algorithm::FrequencySplitting)])
+        .flat_map(|(s, _, _)| {
+            [
+                (*s, Algorithm::Benchmark),
+                (*s, Algorithm::FrequencySplitting),
+            ]
+        })
         .collect();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<SimResult>>> = jobs.iter().map(|_| Default::default()).collect();
+    let results: Vec<std::sync::Mutex<Option<SimResult>>> =
+        jobs.iter().map(|_| Default::default()).collect();
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&(name, algorithm)) = jobs.get(i) else { break };
+                let Some(&(name, algorithm)) = jobs.get(i) else {
+                    break;
+                };
                 let drive = scenario::builtin(name, 0.01).expect("built-in scenario");
                 let cfg = SimConfig {
                     tuning: Tuning::default(),
@@ -54,7 +76,10 @@ fn main() {
             });
         }
     });
-    let results: Vec<SimResult> = results.into_iter().map(|m| m.into_inner().unwrap().unwrap()).collect();
+    let results: Vec<SimResult> = results
+        .into_iter()
+        .map(|m| m.into_inner().unwrap().unwrap())
+        .collect();
 
     println!("RMSE of specific force per axis (longitudinal = lateral for step and multisine), m/s², N = {horizon}, model plant, Clarabel on every step:\n");
     println!("| scenario | k | benchmark (ours) | fs (ours) | fs vs benchmark | benchmark (paper) | fs (paper) | paper's gain | violations | failures | median solve |");
@@ -62,7 +87,11 @@ fn main() {
     for (i, (name, pb, pf)) in PAPER.iter().enumerate() {
         let (b, f) = (&results[2 * i].summary, &results[2 * i + 1].summary);
         // The slalom is lateral-dominated; the paper's figure there is one number (total).
-        let (ob, of) = if *name == "slalom" { (b.rmse_total, f.rmse_total) } else { (b.rmse_long, f.rmse_long) };
+        let (ob, of) = if *name == "slalom" {
+            (b.rmse_total, f.rmse_total)
+        } else {
+            (b.rmse_long, f.rmse_long)
+        };
         println!(
             "| {name} | {} | {ob:.4} | {of:.4} | {:+.0} % | {pb} | {pf} | {:+.0} % | {} | {} | {:.1} / {:.1} ms |",
             f.scale,
@@ -76,12 +105,24 @@ fn main() {
     }
     println!("\nTotal RMSE √(long² + lat²): {}", {
         let v: Vec<String> = (0..3)
-            .map(|i| format!("{} {:.4} → {:.4}", PAPER[i].0, results[2 * i].summary.rmse_total, results[2 * i + 1].summary.rmse_total))
+            .map(|i| {
+                format!(
+                    "{} {:.4} → {:.4}",
+                    PAPER[i].0,
+                    results[2 * i].summary.rmse_total,
+                    results[2 * i + 1].summary.rmse_total
+                )
+            })
             .collect();
         v.join("; ")
     });
     println!("\nSmallest margins to the limits over all six runs:");
-    let m = |f: fn(&mca::metrics::Margins) -> f64| results.iter().map(|r| f(&r.summary.margins)).fold(f64::MAX, f64::min);
+    let m = |f: fn(&mca::metrics::Margins) -> f64| {
+        results
+            .iter()
+            .map(|r| f(&r.summary.margins))
+            .fold(f64::MAX, f64::min)
+    };
     println!(
         "ω {:.4} °/s, θ {:.3} °, v {:.3} m/s, a {:.3} m/s², s {:.4} m, θ_brk {:.3} °, s_brk disc {:.4} m",
         m(|x| x.omega_deg_s), m(|x| x.theta_deg), m(|x| x.v), m(|x| x.a), m(|x| x.s), m(|x| x.theta_brk_deg), m(|x| x.s_brk_radius)
