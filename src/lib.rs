@@ -6,8 +6,11 @@
 //! online model and step status in [`mca_runtime`].
 #![warn(missing_docs)]
 
+pub mod actuator;
 pub mod drive;
+pub mod emulator;
 pub mod filter;
+pub mod hexapod;
 pub mod metrics;
 pub mod plant;
 pub mod reference_solver;

@@ -44,6 +44,16 @@ enum PlantArg {
     Emulator,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum SoftArg {
+    /// The tuning's `soft_tilt_rate.mode` (by default: soft on the emulator, hard otherwise).
+    Auto,
+    /// Soft.
+    On,
+    /// Hard.
+    Off,
+}
+
 #[derive(clap::Args)]
 struct RunArgs {
     /// step, multisine, slalom, or the path of a drive CSV (t,a_long,a_lat).
@@ -61,6 +71,9 @@ struct RunArgs {
     /// Plant of the closed loop.
     #[arg(long, value_enum, default_value = "model")]
     plant: PlantArg,
+    /// Tilt-rate bound: soft (slack δ, weight w_δ) or hard; auto = soft on the emulator only.
+    #[arg(long, value_enum, default_value = "auto")]
+    soft_tilt_rate: SoftArg,
     /// Scaling factor k (default: the tuning's, else the scenario's).
     #[arg(long)]
     scale: Option<f64>,
@@ -153,6 +166,11 @@ fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
         },
         scale: a.scale,
         max_steps: None,
+        soft_tilt_rate: match a.soft_tilt_rate {
+            SoftArg::Auto => None,
+            SoftArg::On => Some(true),
+            SoftArg::Off => Some(false),
+        },
     };
     let result = simulate::simulate(&drive, &cfg).map_err(|e| Error::Usage(e.0))?;
     std::fs::create_dir_all(&a.out).map_err(|source| Error::Output {

@@ -91,6 +91,15 @@ pub struct Summary {
     pub margins: Margins,
     /// Steps per status.
     pub status_counts: BTreeMap<String, usize>,
+    /// Whether the tilt-rate bound was soft.
+    pub soft_tilt_rate: bool,
+    /// Steps whose solution used tilt-rate slack (δ > 1e-9 rad/s anywhere on the horizon).
+    pub slack_steps: usize,
+    /// Largest slack δ in any step's solution, °/s.
+    pub max_slack_deg_s: f64,
+    /// Actuator use (emulator plant only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub actuator: Option<crate::emulator::ActuatorUse>,
 }
 
 fn rmse(it: impl Iterator<Item = f64>) -> f64 {
@@ -229,5 +238,13 @@ pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow])
         dt: drive.dt,
         margins,
         status_counts,
+        soft_tilt_rate: cfg.soft_tilt_rate(),
+        slack_steps: trace.iter().filter(|r| r.max_slack > 1e-9).count(),
+        max_slack_deg_s: trace
+            .iter()
+            .map(|r| r.max_slack)
+            .fold(0.0, f64::max)
+            .to_degrees(),
+        actuator: None,
     }
 }

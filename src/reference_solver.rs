@@ -26,6 +26,15 @@ pub const INFINITE_BOUND: f64 = 1e20;
 /// Solves `qp` with Clarabel.
 pub fn solve_qp(qp: &ConeQp, settings: &Settings) -> QpSolution {
     let n = qp.n;
+    if !qp.is_well_formed() {
+        // Clarabel panics on out-of-range indices; a malformed problem is numerical trouble.
+        return QpSolution {
+            z: vec![0.0; n],
+            status: StepStatus::NumericalTrouble,
+            iterations: 0,
+            objective: f64::NAN,
+        };
+    }
     let (mut ri, mut ci, mut vi) = (vec![], vec![], vec![]);
     for &(i, j, v) in &qp.p_upper {
         // Clarabel reads the upper triangle only.
@@ -115,15 +124,58 @@ pub fn solve_qp(qp: &ConeQp, settings: &Settings) -> QpSolution {
     }
 }
 
-/// Solves one MPC step on the reference path; returns the condensed variables (the inputs of
-/// both axes over the horizon) whichever form was solved.
-pub fn solve_step(form: &Formulation, input: &StepInput, settings: &Settings) -> QpSolution {
+/// One MPC step's result on the reference path.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepSolution {
+    /// The inputs of both axes over the horizon (the condensed variables).
+    pub inputs: Vec<f64>,
+    /// How the step ended.
+    pub status: StepStatus,
+    /// Interior-point iterations (both solves, when the step was relaxed).
+    pub iterations: u32,
+    /// Objective value.
+    pub objective: f64,
+    /// Largest tilt-rate slack δ used, rad/s (0 when the bound is hard or not needed).
+    pub max_slack: f64,
+}
+
+fn solve_form(form: &Formulation, input: &StepInput, settings: &Settings) -> (QpSolution, f64) {
     let qp = if settings.sparse {
         form.sparse(input)
     } else {
         form.condensed(input)
     };
-    let mut sol = solve_qp(&qp, settings);
+    let sol = solve_qp(&qp, settings);
+    let slack = form.max_slack(&sol.z, settings.sparse);
+    (sol, slack)
+}
+
+/// Solves one MPC step on the reference path.
+///
+/// If the problem with a hard tilt-rate bound is infeasible from the measured state (a plant
+/// other than the MPC's model can put it there), the step is solved again with the bound soft
+/// and reports [`StepStatus::Relaxed`].
+pub fn solve_step(form: &Formulation, input: &StepInput, settings: &Settings) -> StepSolution {
+    let (mut sol, mut slack) = solve_form(form, input, settings);
+    let mut iterations = sol.iterations;
+    if sol.status == StepStatus::Infeasible && !form.soft_tilt_rate {
+        let soft = form.clone().with_soft_tilt_rate(true);
+        let (relaxed, s) = solve_form(&soft, input, settings);
+        iterations += relaxed.iterations;
+        if relaxed.status.is_solved() {
+            sol = QpSolution {
+                status: StepStatus::Relaxed,
+                ..relaxed
+            };
+            slack = s;
+        }
+    }
     sol.z.truncate(form.n_inputs());
-    sol
+    StepSolution {
+        inputs: sol.z,
+        status: sol.status,
+        iterations,
+        objective: sol.objective,
+        max_slack: slack,
+    }
 }

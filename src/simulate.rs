@@ -5,11 +5,13 @@
 //! (the standard MPC fallback: that plan was feasible for the model), or zero jerk once it is
 //! used up; the step's status records it and the summary counts it as a solver failure.
 
+use crate::emulator::{ActuatorUse, EmulatorParams, EmulatorPlant};
 use crate::metrics::{self, Summary};
 use crate::plant::{AxisOutput, ModelPlant, Plant};
 use crate::reference_solver;
 use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
+use mca_codegen::tuning::SoftMode;
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use mca_runtime::StepStatus;
 use std::time::Instant;
@@ -69,6 +71,36 @@ pub struct SimConfig {
     pub scale: Option<f64>,
     /// Stop after this many steps (the whole drive when `None`).
     pub max_steps: Option<usize>,
+    /// Soft tilt-rate bound: `Some` overrides the tuning's `soft_tilt_rate.mode`.
+    pub soft_tilt_rate: Option<bool>,
+}
+
+impl SimConfig {
+    /// A run of `algorithm` at horizon N on the reference path and the model plant, with the
+    /// paper's tuning and the scenario's scale, over the whole drive.
+    pub fn reference(algorithm: Algorithm, horizon: usize) -> Self {
+        Self {
+            tuning: Tuning::default(),
+            algorithm,
+            horizon,
+            solver: SolverKind::Reference,
+            plant: PlantKind::Model,
+            scale: None,
+            max_steps: None,
+            soft_tilt_rate: None,
+        }
+    }
+
+    /// Whether the tilt-rate bound is soft in this run: the override, else the tuning's mode
+    /// (`auto`: soft exactly when the plant is the emulator).
+    pub fn soft_tilt_rate(&self) -> bool {
+        self.soft_tilt_rate
+            .unwrap_or(match self.tuning.soft_tilt_rate.mode {
+                SoftMode::On => true,
+                SoftMode::Off => false,
+                SoftMode::Auto => self.plant == PlantKind::Emulator,
+            })
+    }
 }
 
 /// A feature the requested configuration needs is not in this build.
@@ -93,6 +125,8 @@ pub struct TraceRow {
     pub iterations: u32,
     /// Step status.
     pub status: StepStatus,
+    /// Largest tilt-rate slack δ in the step's solution, rad/s.
+    pub max_slack: f64,
 }
 
 /// Result of a run.
@@ -102,6 +136,8 @@ pub struct SimResult {
     pub trace: Vec<TraceRow>,
     /// The summary (DESIGN.md's `summary.json`).
     pub summary: Summary,
+    /// Actuator use, on the emulator.
+    pub actuator: Option<ActuatorUse>,
 }
 
 /// The scaling factor a run uses.
@@ -119,16 +155,28 @@ pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailabl
                 .into(),
         ));
     }
-    if cfg.plant == PlantKind::Emulator {
-        return Err(NotAvailable(
-            "--plant emulator: the hexapod emulator is not built yet; use --plant model".into(),
-        ));
+    match cfg.plant {
+        PlantKind::Model => Ok(run(drive, cfg, ModelPlant::new(cfg.tuning.dt), |_| None)),
+        PlantKind::Emulator => Ok(run(
+            drive,
+            cfg,
+            EmulatorPlant::new(EmulatorParams::default(), cfg.tuning.dt),
+            |p| Some(p.usage()),
+        )),
     }
+}
+
+fn run<P: Plant>(
+    drive: &Drive,
+    cfg: &SimConfig,
+    mut plant: P,
+    usage: impl Fn(&P) -> Option<ActuatorUse>,
+) -> SimResult {
     let tuning = &cfg.tuning;
     let k = scale_for(drive, cfg);
     let refs = split::references(drive, k, &tuning.filter);
-    let form = Formulation::new(tuning, cfg.algorithm, cfg.horizon);
-    let mut plant = ModelPlant::new(tuning.dt);
+    let form = Formulation::new(tuning, cfg.algorithm, cfg.horizon)
+        .with_soft_tilt_rate(cfg.soft_tilt_rate());
     let steps = cfg.max_steps.map_or(drive.len(), |m| m.min(drive.len()));
     let mut trace = Vec::with_capacity(steps);
     let mut plan: Vec<f64> = vec![0.0; form.n_inputs()];
@@ -144,7 +192,7 @@ pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailabl
         let sol = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
         let solve_time_us = started.elapsed().as_secs_f64() * 1e6;
         let u = if sol.status.is_solved() {
-            plan = sol.z;
+            plan = sol.inputs;
             plan_age = 0;
             form.first_move(&plan)
         } else {
@@ -159,11 +207,18 @@ pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailabl
             solve_time_us,
             iterations: sol.iterations,
             status: sol.status,
+            max_slack: sol.max_slack,
         });
         plant.step(u);
     }
-    let summary = metrics::summarize(drive, cfg, k, &trace);
-    Ok(SimResult { trace, summary })
+    let actuator = usage(&plant);
+    let mut summary = metrics::summarize(drive, cfg, k, &trace);
+    summary.actuator = actuator;
+    SimResult {
+        trace,
+        summary,
+        actuator,
+    }
 }
 
 fn at(r: &AxisReference, i: usize) -> (f64, f64, f64) {

@@ -16,6 +16,10 @@
 //! - **sparse**: inputs and states are variables (the inputs first, in the same order, then
 //!   `x_1..x_N` per axis), the dynamics are equality rows. Same optimum, sparse KKT system,
 //!   much faster for an interior-point method.
+//!
+//! With the soft tilt-rate bound ([`Formulation::with_soft_tilt_rate`]) both forms append N
+//! slack variables δ per axis (longitudinal first): `|ω_k| ≤ ω_th + δ_k`, `δ_k ≥ 0`, and
+//! `(1/N) w_δ δ_k²` in the cost.
 
 use crate::condense::PredictionMap;
 use crate::model::{Quantity, AXES, NU, NX};
@@ -104,6 +108,8 @@ pub struct Formulation {
     maps: HashMap<Quantity, PredictionMap>,
     /// `M_cᵀ M_c` for every quantity that carries a cost.
     gram: HashMap<Quantity, DMatrix<f64>>,
+    /// Whether |ω| ≤ ω_th is soft (slack variables δ after the other variables).
+    pub soft_tilt_rate: bool,
 }
 
 impl Formulation {
@@ -141,7 +147,57 @@ impl Formulation {
             n,
             maps,
             gram,
+            soft_tilt_rate: false,
         }
+    }
+
+    /// The same formulation with the tilt-rate bound soft (`true`) or hard.
+    pub fn with_soft_tilt_rate(mut self, soft: bool) -> Self {
+        self.soft_tilt_rate = soft;
+        self
+    }
+
+    /// Number of slack variables (N per axis when the tilt-rate bound is soft, else 0).
+    pub fn n_slack(&self) -> usize {
+        if self.soft_tilt_rate {
+            AXES * self.n
+        } else {
+            0
+        }
+    }
+
+    /// Adds the slack variables δ (from index `base`), their cost and `δ ≥ 0`, and turns the
+    /// tilt-rate rows of axis `ax` (`rows`, one per k) soft: `ω_k − δ_k ≤ ω_th`,
+    /// `ω_k + δ_k ≥ −ω_th`.
+    fn soften(&self, qp: &mut ConeQp, base: usize, ax: usize, rows: std::ops::Range<usize>) {
+        let inf = 1e20;
+        let w = 2.0 * self.tuning.soft_tilt_rate.w_delta / self.n as f64;
+        let mut extra = Vec::new();
+        for (k, r) in rows.enumerate() {
+            let d = base + ax * self.n + k;
+            let row = qp.boxes[r].clone();
+            let mut upper = row.row.clone();
+            upper.push((d, -1.0));
+            let mut lower = row.row;
+            lower.push((d, 1.0));
+            qp.boxes[r] = BoxRow {
+                row: upper,
+                lo: -inf,
+                hi: row.hi,
+            };
+            extra.push(BoxRow {
+                row: lower,
+                lo: row.lo,
+                hi: inf,
+            });
+            extra.push(BoxRow {
+                row: vec![(d, 1.0)],
+                lo: 0.0,
+                hi: inf,
+            });
+            qp.p_upper.push((d, d, w));
+        }
+        qp.boxes.extend(extra);
     }
 
     /// Number of decision variables of the condensed form (the inputs of both axes).
@@ -227,9 +283,10 @@ impl Formulation {
         let scale = 1.0 / n as f64;
         let washout = self.washout(input);
         let tw = &self.tuning.weights;
+        let nvar = AXES * nu + self.n_slack();
         let mut qp = ConeQp {
-            n: AXES * nu,
-            q: vec![0.0; AXES * nu],
+            n: nvar,
+            q: vec![0.0; nvar],
             ..Default::default()
         };
 
@@ -266,12 +323,16 @@ impl Formulation {
             for (quantity, bound) in self.box_limits() {
                 let map = &self.maps[&quantity];
                 let free = &map.f * &x0v;
+                let first = qp.boxes.len();
                 for k in 0..n {
                     qp.boxes.push(BoxRow {
                         row: dense_row(&map.m, k, off),
                         lo: -bound - free[k],
                         hi: bound - free[k],
                     });
+                }
+                if quantity == Quantity::Omega && self.soft_tilt_rate {
+                    self.soften(&mut qp, AXES * nu, ax, first..first + n);
                 }
             }
         }
@@ -309,7 +370,8 @@ impl Formulation {
         let washout = self.washout(input);
         let tw = &self.tuning.weights;
         let chain = Chain::new(self.tuning.dt);
-        let nvar = self.n_inputs() + AXES * NX * n;
+        let nstate = self.n_inputs() + AXES * NX * n;
+        let nvar = nstate + self.n_slack();
         let mut qp = ConeQp {
             n: nvar,
             q: vec![0.0; nvar],
@@ -370,12 +432,16 @@ impl Formulation {
             }
             for (quantity, bound) in self.box_limits() {
                 let c = quantity.functional(&self.tuning);
+                let first = qp.boxes.len();
                 for k in 0..n {
                     qp.boxes.push(BoxRow {
                         row: self.state_row(&c, ax, k),
                         lo: -bound,
                         hi: bound,
                     });
+                }
+                if quantity == Quantity::Omega && self.soft_tilt_rate {
+                    self.soften(&mut qp, nstate, ax, first..first + n);
                 }
             }
         }
@@ -395,6 +461,19 @@ impl Formulation {
             .filter(|&j| c[j] != 0.0)
             .map(|j| (self.sparse_state_index(ax, k, j), c[j]))
             .collect()
+    }
+
+    /// The largest slack δ (rad/s) in a solution `z` of the given form (0 when hard).
+    pub fn max_slack(&self, z: &[f64], sparse: bool) -> f64 {
+        let base = if sparse {
+            self.n_inputs() + AXES * NX * self.n
+        } else {
+            self.n_inputs()
+        };
+        z.iter()
+            .skip(base)
+            .take(self.n_slack())
+            .fold(0.0, |m: f64, v| m.max(*v))
     }
 
     /// The first move `[j, j_ang]` of each axis from a solution of either form.

@@ -86,6 +86,23 @@ impl ConeQp {
         worst
     }
 
+    /// True when every index is below `n` and `q` has length `n` (what a solver needs).
+    pub fn is_well_formed(&self) -> bool {
+        let n = self.n;
+        let row_ok = |r: &Row| r.iter().all(|&(j, v)| j < n && v.is_finite());
+        self.q.len() == n
+            && self
+                .p_upper
+                .iter()
+                .all(|&(i, j, v)| i < n && j < n && v.is_finite())
+            && self.eq.iter().all(|(r, _)| row_ok(r))
+            && self.boxes.iter().all(|b| row_ok(&b.row))
+            && self
+                .discs
+                .iter()
+                .all(|d| row_ok(&d.rows[0]) && row_ok(&d.rows[1]))
+    }
+
     /// P as a dense symmetric matrix (row major), for exports and checks.
     pub fn p_dense(&self) -> Vec<Vec<f64>> {
         let mut p = vec![vec![0.0; self.n]; self.n];

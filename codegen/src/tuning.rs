@@ -66,6 +66,8 @@ pub struct Tuning {
     pub filter: Filter,
     /// Motion scaling.
     pub scaling: Scaling,
+    /// Soft tilt-rate constraint (slack on |ω| ≤ ω_th).
+    pub soft_tilt_rate: SoftTiltRate,
     /// Settings of the reference (Clarabel) solver.
     pub reference_solver: ReferenceSolver,
 }
@@ -81,6 +83,7 @@ impl Default for Tuning {
             braking: Braking::default(),
             filter: Filter::default(),
             scaling: Scaling::default(),
+            soft_tilt_rate: SoftTiltRate::default(),
             reference_solver: ReferenceSolver::default(),
         }
     }
@@ -254,6 +257,39 @@ pub struct Scaling {
     pub k: Option<f64>,
 }
 
+/// When the tilt-rate bound is soft.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum SoftMode {
+    /// Soft with the emulator plant, hard with the model plant (the paper's choice).
+    #[default]
+    Auto,
+    /// Always soft.
+    On,
+    /// Always hard.
+    Off,
+}
+
+/// Soft tilt-rate constraint (paper, section "Emulator simulation"): `|ω_k| ≤ ω_th + δ_k`,
+/// `δ_k ≥ 0`, with `w_δ δ_k²` added to the averaged cost.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SoftTiltRate {
+    /// `auto` (soft with the emulator only), `on` or `off`. Default `auto`.
+    pub mode: SoftMode,
+    /// w_δ, weight on δ², per (rad/s)². Default 1e5 (the paper's).
+    pub w_delta: f64,
+}
+
+impl Default for SoftTiltRate {
+    fn default() -> Self {
+        Self {
+            mode: SoftMode::Auto,
+            w_delta: 1e5,
+        }
+    }
+}
+
 /// Settings of the reference solver (Clarabel's interior-point method).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -405,6 +441,7 @@ impl Tuning {
         if let Some(k) = self.scaling.k {
             positive("scaling.k", k)?;
         }
+        positive("soft_tilt_rate.w_delta", self.soft_tilt_rate.w_delta)?;
         let r = &self.reference_solver;
         if !(r.eps.is_finite() && r.eps > 0.0 && r.eps < 1e-2) {
             return Err(err(

@@ -9,6 +9,9 @@ pub enum StepStatus {
     Solved,
     /// The solver met relaxed tolerances only (e.g. Clarabel's `AlmostSolved`).
     SolvedInaccurate,
+    /// Solved only after relaxing the tilt-rate bound (the hard problem was infeasible from
+    /// the measured state).
+    Relaxed,
     /// The iteration cap was hit; the command is the best iterate, clamped to the limits.
     IterationCap,
     /// The problem was infeasible from the measured state; the command is the fallback.
@@ -18,9 +21,12 @@ pub enum StepStatus {
 }
 
 impl StepStatus {
-    /// True when the command came from a converged solve (accurate or relaxed).
+    /// True when the command came from a converged solve (accurate, inaccurate or relaxed).
     pub const fn is_solved(self) -> bool {
-        matches!(self, StepStatus::Solved | StepStatus::SolvedInaccurate)
+        matches!(
+            self,
+            StepStatus::Solved | StepStatus::SolvedInaccurate | StepStatus::Relaxed
+        )
     }
 
     /// A short lower-case name, as written to traces and summaries.
@@ -28,6 +34,7 @@ impl StepStatus {
         match self {
             StepStatus::Solved => "solved",
             StepStatus::SolvedInaccurate => "solved_inaccurate",
+            StepStatus::Relaxed => "relaxed",
             StepStatus::IterationCap => "iteration_cap",
             StepStatus::Infeasible => "infeasible",
             StepStatus::NumericalTrouble => "numerical_trouble",

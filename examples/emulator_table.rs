@@ -1,0 +1,91 @@
+//! The paper's three scenarios × two algorithms at N = 40 on both plants: the MPC's own model
+//! and the hexapod emulator, with the deviation between them.
+//!
+//! `cargo run --release --example emulator_table` prints the README's Markdown table.
+
+use mca::scenario;
+use mca::simulate::{simulate, PlantKind, SimConfig, SimResult};
+use mca_codegen::Algorithm;
+use std::sync::{atomic::AtomicUsize, atomic::Ordering, Mutex};
+
+fn main() {
+    let names = ["step", "multisine", "slalom"];
+    let mut jobs = vec![];
+    for name in names {
+        for algorithm in [Algorithm::Benchmark, Algorithm::FrequencySplitting] {
+            for plant in [PlantKind::Model, PlantKind::Emulator] {
+                jobs.push((name, algorithm, plant));
+            }
+        }
+    }
+    let next = AtomicUsize::new(0);
+    let results: Vec<Mutex<Option<SimResult>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&(name, algorithm, plant)) = jobs.get(i) else {
+                    break;
+                };
+                let drive = scenario::builtin(name, 0.01).expect("built-in scenario");
+                let cfg = SimConfig {
+                    plant,
+                    ..SimConfig::reference(algorithm, 40)
+                };
+                *results[i].lock().unwrap() = Some(simulate(&drive, &cfg).expect("runs"));
+            });
+        }
+    });
+    let r: Vec<SimResult> = results
+        .into_iter()
+        .map(|m| m.into_inner().unwrap().unwrap())
+        .collect();
+    println!("| scenario | algorithm | RMSE total, model plant | RMSE total, emulator | RMS(f_emulator − f_model) long / lat | max ω on emulator | failures | relaxed steps | stroke used | max leg speed / accel |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for (i, &(name, algorithm, _)) in jobs.iter().enumerate().step_by(2) {
+        let (m, e) = (&r[i], &r[i + 1]);
+        let dev = |ax: usize| {
+            let n = m.trace.len().min(e.trace.len());
+            (m.trace
+                .iter()
+                .zip(&e.trace)
+                .map(|(a, b)| (a.plant[ax].f - b.plant[ax].f).powi(2))
+                .sum::<f64>()
+                / n as f64)
+                .sqrt()
+        };
+        let u = e.actuator.unwrap_or_default();
+        println!(
+            "| {name} | {} | {:.4} | {:.4} | {:.1e} / {:.1e} | {:.2} °/s | {} | {} | {:.0} % | {:.2} m/s / {:.2} m/s² |",
+            algorithm.as_str(),
+            m.summary.rmse_total,
+            e.summary.rmse_total,
+            dev(0),
+            dev(1),
+            e.summary.max_abs_omega_deg_s,
+            e.summary.solver_failures,
+            e.summary.status_counts.get("relaxed").copied().unwrap_or(0),
+            100.0 * u.stroke_fraction,
+            u.max_velocity,
+            u.max_acceleration,
+        );
+    }
+    // The paper's remark on the multisine: oscillation of f around its reference on the
+    // emulator, of order 1e-3 m/s². Measured as the RMS of f minus its 0.5 s moving average.
+    for i in [6, 7, 8, 9] {
+        let (name, algorithm, plant) = jobs[i];
+        let f: Vec<f64> = r[i].trace.iter().map(|x| x.plant[0].f).collect();
+        let w = 25;
+        let osc = (w..f.len() - w)
+            .map(|k| (f[k] - f[k - w..=k + w].iter().sum::<f64>() / (2 * w + 1) as f64).powi(2))
+            .sum::<f64>()
+            / (f.len() - 2 * w) as f64;
+        println!(
+            "{name} {} on the {} plant: specific-force oscillation (RMS of f_long minus its 0.5 s moving average) {:.1e} m/s²",
+            algorithm.as_str(),
+            plant.as_str(),
+            osc.sqrt()
+        );
+    }
+}

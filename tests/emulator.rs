@@ -1,0 +1,156 @@
+//! The hexapod emulator: kinematics round trip, actuator limits, closed loop with mismatch;
+//! and the soft tilt-rate constraint.
+
+use mca::hexapod::{Geometry, Hexapod, Pose};
+use mca::reference_solver::solve_qp;
+use mca::scenario;
+use mca::simulate::{simulate, PlantKind, SimConfig};
+use mca_codegen::{Algorithm, AxisPreview, Formulation, StepInput, Tuning};
+use proptest::prelude::*;
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn inverse_and_forward_kinematics_round_trip(
+        x in -0.5f64..0.5, y in -0.5f64..0.5, z in -0.2f64..0.2,
+        roll in -15f64..15.0, pitch in -15f64..15.0, yaw in -10f64..10.0,
+    ) {
+        let h = Hexapod::new(Geometry::default());
+        let pose = Pose::new(x, y, z, roll.to_radians(), pitch.to_radians(), yaw.to_radians());
+        let l = h.leg_lengths(&pose);
+        // From the neutral pose, as at start-up (a simulation starts from the previous pose).
+        let back = h.pose(&l, &Pose::zeros()).unwrap();
+        prop_assert!((back - pose).amax() < 1e-9, "{pose:?} -> {back:?}");
+    }
+}
+
+#[test]
+fn workspace_of_the_mpc_fits_the_stroke() {
+    // The MPC's translational disc (0.5 m) with 6° of tilt on both axes (the paper's runs tilt
+    // less than 5°) stays inside the actuators' stroke: end stops are not normal operation.
+    let h = Hexapod::new(Geometry::default());
+    for i in 0..72 {
+        let a = (i as f64 * 5.0).to_radians();
+        for t in [-6f64, 6.0] {
+            let pose = Pose::new(
+                0.5 * a.cos(),
+                0.5 * a.sin(),
+                0.0,
+                t.to_radians(),
+                -t.to_radians(),
+                0.0,
+            );
+            let l = h.leg_lengths(&pose);
+            assert!(
+                l.min() > h.min_length() && l.max() < h.max_length(),
+                "{pose:?}: {l:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn emulator_closed_loop_respects_the_actuators_and_never_fails() {
+    let drive = scenario::builtin("step", 0.01).unwrap();
+    for algorithm in [Algorithm::FrequencySplitting, Algorithm::Benchmark] {
+        let cfg = SimConfig {
+            plant: PlantKind::Emulator,
+            max_steps: Some(1600),
+            ..SimConfig::reference(algorithm, 40)
+        };
+        assert!(cfg.soft_tilt_rate(), "soft by default on the emulator");
+        let run = simulate(&drive, &cfg).unwrap();
+        let s = &run.summary;
+        assert_eq!(s.solver_failures, 0, "{:?}", s.status_counts);
+        let u = run.actuator.unwrap();
+        let p = mca::actuator::ActuatorParams::default();
+        assert!(
+            u.stroke_fraction <= 1.0 && u.max_velocity <= p.max_velocity,
+            "{u:?}"
+        );
+        assert!(u.max_acceleration <= p.max_acceleration, "{u:?}");
+        assert_eq!(u.fk_failures, 0);
+        // Mismatch costs some tracking, not the loop: within 25 % of the model plant's RMSE.
+        let model = simulate(
+            &drive,
+            &SimConfig {
+                plant: PlantKind::Model,
+                ..cfg.clone()
+            },
+        )
+        .unwrap();
+        assert!(
+            s.rmse_total < 1.25 * model.summary.rmse_total,
+            "{} vs {}",
+            s.rmse_total,
+            model.summary.rmse_total
+        );
+        assert!(s.rmse_total > model.summary.rmse_total * 0.8);
+    }
+}
+
+fn input_with_tilt_rate(omega_deg_s: f64, alpha: f64, f_ref: f64) -> StepInput {
+    let p = AxisPreview {
+        f: vec![f_ref; 40],
+        a: vec![0.0; 40],
+        g: vec![f_ref; 40],
+    };
+    let theta = f_ref / 9.81;
+    StepInput {
+        x0: [
+            [0.0, 0.0, 0.0, theta, omega_deg_s.to_radians(), alpha],
+            [0.0; 6],
+        ],
+        preview: [p.clone(), p],
+    }
+}
+
+#[test]
+fn soft_tilt_rate_matches_hard_inside_and_relaxes_outside() {
+    let tuning = Tuning::default();
+    let hard = Formulation::new(&tuning, Algorithm::FrequencySplitting, 40);
+    let soft = hard.clone().with_soft_tilt_rate(true);
+    let s = &tuning.reference_solver;
+    // A gentle reference that never asks for the bound: the slack is not used and both
+    // reach the same optimum.
+    let inside = input_with_tilt_rate(0.2, 0.0, 0.05);
+    let (h, o) = (
+        solve_qp(&hard.sparse(&inside), s),
+        solve_qp(&soft.sparse(&inside), s),
+    );
+    assert!(h.status.is_solved() && o.status.is_solved());
+    assert!(
+        (h.objective - o.objective).abs() <= 1e-6 * h.objective.abs().max(1e-6),
+        "{} {}",
+        h.objective,
+        o.objective
+    );
+    assert!(soft.max_slack(&o.z, true) < 1e-6);
+    // Measured beyond the bound and still accelerating hard (as a lagging platform can be):
+    // the hard problem must brake the tilt within one sample; the soft one overshoots a
+    // little, at a lower cost.
+    let outside = input_with_tilt_rate(3.4, 2.0, 0.5);
+    let (h, o) = (
+        solve_qp(&hard.sparse(&outside), s),
+        solve_qp(&soft.sparse(&outside), s),
+    );
+    assert!(h.status.is_solved() && o.status.is_solved());
+    assert!(
+        o.objective < h.objective,
+        "{} !< {}",
+        o.objective,
+        h.objective
+    );
+    let slack = soft.max_slack(&o.z, true);
+    assert!(slack > 1e-6, "slack {slack}");
+    // Condensed and sparse soft forms agree.
+    let c = solve_qp(&soft.condensed(&outside), s);
+    assert!(
+        (c.objective - o.objective).abs() <= 1e-5 * o.objective.abs(),
+        "{} {}",
+        c.objective,
+        o.objective
+    );
+    assert!(soft.sparse(&outside).max_violation(&o.z) < 1e-6);
+}
