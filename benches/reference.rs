@@ -22,6 +22,7 @@ fn step_problem(n: usize) -> (Formulation, StepInput) {
         plant: PlantKind::Model,
         scale: None,
         max_steps: Some(801),
+        soft_tilt_rate: None,
     };
     let run = simulate(&drive, &cfg).expect("reference run");
     let refs = split::references(&drive, drive.default_scale, &tuning.filter);

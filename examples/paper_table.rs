@@ -70,6 +70,7 @@ fn main() {
                     plant: PlantKind::Model,
                     scale: None,
                     max_steps: None,
+                    soft_tilt_rate: None,
                 };
                 let r = simulate(&drive, &cfg).expect("reference path on the model plant");
                 *results[i].lock().unwrap() = Some(r);

@@ -14,6 +14,7 @@ fn config(algorithm: Algorithm, horizon: usize, steps: Option<usize>) -> SimConf
         plant: PlantKind::Model,
         scale: None,
         max_steps: steps,
+        soft_tilt_rate: None,
     }
 }
 

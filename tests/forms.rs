@@ -15,6 +15,7 @@ fn config(algorithm: Algorithm, horizon: usize, steps: usize) -> SimConfig {
         plant: PlantKind::Model,
         scale: None,
         max_steps: Some(steps),
+        soft_tilt_rate: None,
     }
 }
 
