@@ -71,21 +71,4 @@ fn main() {
             u.max_acceleration,
         );
     }
-    // The paper's remark on the multisine: oscillation of f around its reference on the
-    // emulator, of order 1e-3 m/s². Measured as the RMS of f minus its 0.5 s moving average.
-    for i in [6, 7, 8, 9] {
-        let (name, algorithm, plant) = jobs[i];
-        let f: Vec<f64> = r[i].trace.iter().map(|x| x.plant[0].f).collect();
-        let w = 25;
-        let osc = (w..f.len() - w)
-            .map(|k| (f[k] - f[k - w..=k + w].iter().sum::<f64>() / (2 * w + 1) as f64).powi(2))
-            .sum::<f64>()
-            / (f.len() - 2 * w) as f64;
-        println!(
-            "{name} {} on the {} plant: specific-force oscillation (RMS of f_long minus its 0.5 s moving average) {:.1e} m/s²",
-            algorithm.as_str(),
-            plant.as_str(),
-            osc.sqrt()
-        );
-    }
 }
