@@ -93,7 +93,8 @@ pub struct Summary {
     pub status_counts: BTreeMap<String, usize>,
     /// Whether the tilt-rate bound was soft.
     pub soft_tilt_rate: bool,
-    /// Steps whose solution used tilt-rate slack (δ > 1e-9 rad/s anywhere on the horizon).
+    /// Steps whose solution used tilt-rate slack (δ > 1e-6 rad/s anywhere on the horizon; below
+    /// that is interior-point residue).
     pub slack_steps: usize,
     /// Largest slack δ in any step's solution, °/s.
     pub max_slack_deg_s: f64,
@@ -239,7 +240,7 @@ pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow])
         margins,
         status_counts,
         soft_tilt_rate: cfg.soft_tilt_rate(),
-        slack_steps: trace.iter().filter(|r| r.max_slack > 1e-9).count(),
+        slack_steps: trace.iter().filter(|r| r.max_slack > 1e-6).count(),
         max_slack_deg_s: trace
             .iter()
             .map(|r| r.max_slack)
