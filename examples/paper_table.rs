@@ -5,8 +5,8 @@
 //! (the README's). Runs on all cores.
 
 use mca::scenario;
-use mca::simulate::{simulate, PlantKind, SimConfig, SimResult, SolverKind};
-use mca_codegen::{Algorithm, Tuning};
+use mca::simulate::{simulate, SimConfig, SimResult};
+use mca_codegen::Algorithm;
 
 /// Paper's RMSE at N = 40 (benchmark, frequency splitting), m/s².
 const PAPER: [(&str, f64, f64); 3] = [
@@ -62,16 +62,7 @@ fn main() {
                     break;
                 };
                 let drive = scenario::builtin(name, 0.01).expect("built-in scenario");
-                let cfg = SimConfig {
-                    tuning: Tuning::default(),
-                    algorithm,
-                    horizon,
-                    solver: SolverKind::Reference,
-                    plant: PlantKind::Model,
-                    scale: None,
-                    max_steps: None,
-                    soft_tilt_rate: None,
-                };
+                let cfg = SimConfig::reference(algorithm, horizon);
                 let r = simulate(&drive, &cfg).expect("reference path on the model plant");
                 *results[i].lock().unwrap() = Some(r);
             });

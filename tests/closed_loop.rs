@@ -2,19 +2,13 @@
 //! and every horizon of the paper's study (25 to 150) over the step.
 
 use mca::scenario;
-use mca::simulate::{simulate, PlantKind, SimConfig, SolverKind};
-use mca_codegen::{Algorithm, Tuning};
+use mca::simulate::{simulate, SimConfig};
+use mca_codegen::Algorithm;
 
 fn config(algorithm: Algorithm, horizon: usize, steps: Option<usize>) -> SimConfig {
     SimConfig {
-        tuning: Tuning::default(),
-        algorithm,
-        horizon,
-        solver: SolverKind::Reference,
-        plant: PlantKind::Model,
-        scale: None,
         max_steps: steps,
-        soft_tilt_rate: None,
+        ..SimConfig::reference(algorithm, horizon)
     }
 }
 

@@ -2,20 +2,14 @@
 
 use mca::reference_solver::solve_qp;
 use mca::scenario;
-use mca::simulate::{simulate, PlantKind, SimConfig, SolverKind};
+use mca::simulate::{simulate, SimConfig};
 use mca::split;
-use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
+use mca_codegen::{Algorithm, Formulation, StepInput};
 
 fn config(algorithm: Algorithm, horizon: usize, steps: usize) -> SimConfig {
     SimConfig {
-        tuning: Tuning::default(),
-        algorithm,
-        horizon,
-        solver: SolverKind::Reference,
-        plant: PlantKind::Model,
-        scale: None,
         max_steps: Some(steps),
-        soft_tilt_rate: None,
+        ..SimConfig::reference(algorithm, horizon)
     }
 }
 
