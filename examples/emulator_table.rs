@@ -4,9 +4,8 @@
 //! `cargo run --release --example emulator_table` prints the README's Markdown table.
 
 use mca::scenario;
-use mca::simulate::{simulate, PlantKind, SimConfig, SimResult};
+use mca::simulate::{simulate_all, PlantKind, SimConfig, SimResult};
 use mca_codegen::Algorithm;
-use std::sync::{atomic::AtomicUsize, atomic::Ordering, Mutex};
 
 fn main() {
     let names = ["step", "multisine", "slalom"];
@@ -18,28 +17,22 @@ fn main() {
             }
         }
     }
-    let next = AtomicUsize::new(0);
-    let results: Vec<Mutex<Option<SimResult>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&(name, algorithm, plant)) = jobs.get(i) else {
-                    break;
-                };
-                let drive = scenario::builtin(name, 0.01).expect("built-in scenario");
-                let cfg = SimConfig {
+    let runs: Vec<_> = jobs
+        .iter()
+        .map(|&(name, algorithm, plant)| {
+            let drive = scenario::builtin(name, 0.01).expect("built-in scenario");
+            (
+                drive,
+                SimConfig {
                     plant,
                     ..SimConfig::reference(algorithm, 40)
-                };
-                *results[i].lock().unwrap() = Some(simulate(&drive, &cfg).expect("runs"));
-            });
-        }
-    });
-    let r: Vec<SimResult> = results
+                },
+            )
+        })
+        .collect();
+    let r: Vec<SimResult> = simulate_all(&runs)
         .into_iter()
-        .map(|m| m.into_inner().unwrap().unwrap())
+        .map(|x| x.expect("runs"))
         .collect();
     println!("| scenario | algorithm | RMSE total, model plant | RMSE total, emulator | RMS(f_emulator − f_model) long / lat | max ω on emulator | failures | relaxed steps | stroke used | max leg speed / accel |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
@@ -55,7 +48,7 @@ fn main() {
                 / n as f64)
                 .sqrt()
         };
-        let u = e.actuator.unwrap_or_default();
+        let u = e.summary.actuator.unwrap_or_default();
         println!(
             "| {name} | {} | {:.4} | {:.4} | {:.1e} / {:.1e} | {:.2} °/s | {} | {} | {:.0} % | {:.2} m/s / {:.2} m/s² |",
             algorithm.as_str(),

@@ -5,7 +5,7 @@
 //! (the README's). Runs on all cores.
 
 use mca::scenario;
-use mca::simulate::{simulate, SimConfig, SimResult};
+use mca::simulate::{simulate_all, SimConfig, SimResult};
 use mca_codegen::Algorithm;
 
 /// Paper's RMSE at N = 40 (benchmark, frequency splitting), m/s².
@@ -50,27 +50,16 @@ fn main() {
             ]
         })
         .collect();
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<SimResult>>> =
-        jobs.iter().map(|_| Default::default()).collect();
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&(name, algorithm)) = jobs.get(i) else {
-                    break;
-                };
-                let drive = scenario::builtin(name, 0.01).expect("built-in scenario");
-                let cfg = SimConfig::reference(algorithm, horizon);
-                let r = simulate(&drive, &cfg).expect("reference path on the model plant");
-                *results[i].lock().unwrap() = Some(r);
-            });
-        }
-    });
-    let results: Vec<SimResult> = results
+    let runs: Vec<_> = jobs
+        .iter()
+        .map(|&(name, algorithm)| {
+            let drive = scenario::builtin(name, 0.01).expect("built-in scenario");
+            (drive, SimConfig::reference(algorithm, horizon))
+        })
+        .collect();
+    let results: Vec<SimResult> = simulate_all(&runs)
         .into_iter()
-        .map(|m| m.into_inner().unwrap().unwrap())
+        .map(|r| r.expect("reference path on the model plant"))
         .collect();
 
     println!("RMSE of specific force per axis (longitudinal = lateral for step and multisine), m/s², N = {horizon}, model plant, Clarabel on every step:\n");

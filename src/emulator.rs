@@ -5,10 +5,11 @@
 //! `(s_long, s_lat, 0)`, roll `θ_lat`, pitch `−θ_long`, no yaw) becomes six leg-length
 //! commands through the inverse kinematics. The actuators ([`crate::actuator`]) follow them
 //! with delay, lag and saturation; forward kinematics turns the achieved leg lengths back into
-//! the achieved pose. What the MPC measures (s, v, a, θ, ω, α per axis) and the specific force
-//! felt at the head come from that achieved pose, by finite differences at the inner rate:
-//! `f = Rᵀ (p̈_head + g e_z)` in the platform frame (its gravity part `Rᵀ g e_z` is the exact
-//! tilt component, cross-axis coupling included). Pitch is negated so that a positive θ_long
+//! the achieved pose. The MPC is fed the measured position and rate of each axis (s, v, θ, ω,
+//! finite differences of the achieved pose at the inner rate) and the commanded accelerations
+//! (a, α of the setpoint generator). The specific force felt at the head comes from the
+//! achieved pose, `f = Rᵀ (p̈_head + g e_z)` in the platform frame (its gravity part `Rᵀ g e_z`
+//! is the exact tilt component, cross-axis coupling included). Pitch is negated so that a positive θ_long
 //! gives a positive longitudinal specific force, as in the MPC's model.
 
 use crate::actuator::{Actuator, ActuatorParams, Saturation};

@@ -145,21 +145,64 @@ fn excesses(tuning: &Tuning, p: &[AxisOutput; 2]) -> Margins {
     }
 }
 
-/// True when any limit is exceeded by more than [`VIOLATION_TOL`] (angles compared in rad).
-pub fn violates(tuning: &Tuning, p: &[AxisOutput; 2]) -> bool {
-    let e = excesses(tuning, p);
-    let tol_deg = VIOLATION_TOL.to_degrees();
-    e.omega_deg_s > tol_deg
-        || e.theta_deg > tol_deg
-        || e.theta_brk_deg > tol_deg
-        || e.v > VIOLATION_TOL
-        || e.a > VIOLATION_TOL
-        || e.s > VIOLATION_TOL
-        || e.s_brk_radius > VIOLATION_TOL
+impl Margins {
+    /// Every field `v`.
+    fn splat(v: f64) -> Self {
+        Self {
+            omega_deg_s: v,
+            theta_deg: v,
+            v,
+            a: v,
+            s: v,
+            theta_brk_deg: v,
+            s_brk_radius: v,
+        }
+    }
+
+    /// Every field mapped by `f`.
+    fn map(&self, f: impl Fn(f64) -> f64) -> Self {
+        self.zip(self, |a, _| f(a))
+    }
+
+    /// Every field combined with the other's by `f`.
+    fn zip(&self, o: &Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self {
+            omega_deg_s: f(self.omega_deg_s, o.omega_deg_s),
+            theta_deg: f(self.theta_deg, o.theta_deg),
+            v: f(self.v, o.v),
+            a: f(self.a, o.a),
+            s: f(self.s, o.s),
+            theta_brk_deg: f(self.theta_brk_deg, o.theta_brk_deg),
+            s_brk_radius: f(self.s_brk_radius, o.s_brk_radius),
+        }
+    }
+
+    /// True when any of these excesses is beyond [`VIOLATION_TOL`] (angles compared in rad).
+    fn exceeds_tolerance(&self) -> bool {
+        let tol_deg = VIOLATION_TOL.to_degrees();
+        self.omega_deg_s > tol_deg
+            || self.theta_deg > tol_deg
+            || self.theta_brk_deg > tol_deg
+            || self.v > VIOLATION_TOL
+            || self.a > VIOLATION_TOL
+            || self.s > VIOLATION_TOL
+            || self.s_brk_radius > VIOLATION_TOL
+    }
 }
 
-/// Builds the summary of a run.
-pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow]) -> Summary {
+/// True when any limit is exceeded by more than [`VIOLATION_TOL`] (angles compared in rad).
+pub fn violates(tuning: &Tuning, p: &[AxisOutput; 2]) -> bool {
+    excesses(tuning, p).exceeds_tolerance()
+}
+
+/// Builds the summary of a run; `actuator` is the emulator's actuator use, if any.
+pub fn summarize(
+    drive: &Drive,
+    cfg: &SimConfig,
+    scale: f64,
+    trace: &[TraceRow],
+    actuator: Option<crate::emulator::ActuatorUse>,
+) -> Summary {
     let rmse_axis = |ax: usize| rmse(trace.iter().map(|r| r.plant[ax].f - r.reference[ax].0));
     let (rmse_long, rmse_lat) = (rmse_axis(0), rmse_axis(1));
     let max_of = |f: &dyn Fn(&AxisOutput) -> f64| {
@@ -168,35 +211,15 @@ pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow])
             .flat_map(|r| r.plant.iter().map(f))
             .fold(0.0, f64::max)
     };
-    // Worst excess per limit over the run; the margin is its negative.
-    let mut worst = Margins {
-        omega_deg_s: f64::MIN,
-        theta_deg: f64::MIN,
-        v: f64::MIN,
-        a: f64::MIN,
-        s: f64::MIN,
-        theta_brk_deg: f64::MIN,
-        s_brk_radius: f64::MIN,
-    };
-    for r in trace {
-        let e = excesses(&cfg.tuning, &r.plant);
-        worst.omega_deg_s = worst.omega_deg_s.max(e.omega_deg_s);
-        worst.theta_deg = worst.theta_deg.max(e.theta_deg);
-        worst.v = worst.v.max(e.v);
-        worst.a = worst.a.max(e.a);
-        worst.s = worst.s.max(e.s);
-        worst.theta_brk_deg = worst.theta_brk_deg.max(e.theta_brk_deg);
-        worst.s_brk_radius = worst.s_brk_radius.max(e.s_brk_radius);
-    }
-    let margins = Margins {
-        omega_deg_s: -worst.omega_deg_s,
-        theta_deg: -worst.theta_deg,
-        v: -worst.v,
-        a: -worst.a,
-        s: -worst.s,
-        theta_brk_deg: -worst.theta_brk_deg,
-        s_brk_radius: -worst.s_brk_radius,
-    };
+    // Excess per limit at every step; the margin is the negative of the worst.
+    let excess: Vec<Margins> = trace
+        .iter()
+        .map(|r| excesses(&cfg.tuning, &r.plant))
+        .collect();
+    let worst = excess
+        .iter()
+        .fold(Margins::splat(f64::MIN), |w, e| w.zip(e, f64::max));
+    let margins = worst.map(|v| -v);
     let times: Vec<f64> = trace.iter().map(|r| r.solve_time_us).collect();
     let iters: Vec<f64> = trace.iter().map(|r| r.iterations as f64).collect();
     let mut status_counts = BTreeMap::new();
@@ -222,10 +245,7 @@ pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow])
             .iter()
             .map(|r| r.plant[0].trans.p.hypot(r.plant[1].trans.p))
             .fold(0.0, f64::max),
-        constraint_violations: trace
-            .iter()
-            .filter(|r| violates(&cfg.tuning, &r.plant))
-            .count(),
+        constraint_violations: excess.iter().filter(|e| e.exceeds_tolerance()).count(),
         solve_time_total_s: times.iter().sum::<f64>() * 1e-6,
         solve_time_median_us: quantile(&times, 0.5),
         solve_time_p99_us: quantile(&times, 0.99),
@@ -246,6 +266,6 @@ pub fn summarize(drive: &Drive, cfg: &SimConfig, scale: f64, trace: &[TraceRow])
             .map(|r| r.max_slack)
             .fold(0.0, f64::max)
             .to_degrees(),
-        actuator: None,
+        actuator,
     }
 }

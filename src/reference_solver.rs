@@ -20,8 +20,7 @@ pub struct QpSolution {
     pub objective: f64,
 }
 
-/// Bounds at or beyond this magnitude are infinite (DESIGN.md, qps.jsonl).
-pub const INFINITE_BOUND: f64 = 1e20;
+pub use mca_codegen::qp::INFINITE_BOUND;
 
 /// Solves `qp` with Clarabel.
 pub fn solve_qp(qp: &ConeQp, settings: &Settings) -> QpSolution {

@@ -134,10 +134,8 @@ pub struct TraceRow {
 pub struct SimResult {
     /// Per-step trace.
     pub trace: Vec<TraceRow>,
-    /// The summary (DESIGN.md's `summary.json`).
+    /// The summary (DESIGN.md's `summary.json`; actuator use included on the emulator).
     pub summary: Summary,
-    /// Actuator use, on the emulator.
-    pub actuator: Option<ActuatorUse>,
 }
 
 /// The scaling factor a run uses.
@@ -164,6 +162,43 @@ pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailabl
             |p| Some(p.usage()),
         )),
     }
+}
+
+/// Runs every `(drive, config)` pair, spread over the machine's cores; the results come back
+/// in the order given.
+pub fn simulate_all(runs: &[(Drive, SimConfig)]) -> Vec<Result<SimResult, NotAvailable>> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<Result<SimResult, NotAvailable>>>> =
+        runs.iter().map(|_| Mutex::new(None)).collect();
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(runs.len());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some((drive, cfg)) = runs.get(i) else {
+                    break;
+                };
+                let result = simulate(drive, cfg);
+                if let Ok(mut slot) = slots[i].lock() {
+                    *slot = Some(result);
+                }
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| {
+            // A slot is empty only if its run panicked (the scope re-raises that panic first).
+            m.into_inner()
+                .ok()
+                .flatten()
+                .unwrap_or_else(|| Err(NotAvailable("the run did not finish".into())))
+        })
+        .collect()
 }
 
 fn run<P: Plant>(
@@ -197,7 +232,7 @@ fn run<P: Plant>(
             form.first_move(&plan)
         } else {
             plan_age += 1;
-            shifted_move(&form, &plan, plan_age)
+            form.move_at(&plan, plan_age)
         };
         trace.push(TraceRow {
             t: drive.t0 + i as f64 * drive.dt,
@@ -211,29 +246,10 @@ fn run<P: Plant>(
         });
         plant.step(u);
     }
-    let actuator = usage(&plant);
-    let mut summary = metrics::summarize(drive, cfg, k, &trace);
-    summary.actuator = actuator;
-    SimResult {
-        trace,
-        summary,
-        actuator,
-    }
+    let summary = metrics::summarize(drive, cfg, k, &trace, usage(&plant));
+    SimResult { trace, summary }
 }
 
 fn at(r: &AxisReference, i: usize) -> (f64, f64, f64) {
     (r.f[i], r.a[i], r.g[i])
-}
-
-/// Move `age` samples into the last good plan, zero jerk once the plan is used up.
-fn shifted_move(form: &Formulation, plan: &[f64], age: usize) -> [[f64; 2]; 2] {
-    if age >= form.n {
-        return [[0.0; 2]; 2];
-    }
-    let at = |ax, i| {
-        plan.get(form.input_index(ax, age, i))
-            .copied()
-            .unwrap_or(0.0)
-    };
-    [[at(0, 0), at(0, 1)], [at(1, 0), at(1, 1)]]
 }

@@ -111,54 +111,53 @@ fn bad_tuning_names_the_key() {
 
 #[test]
 fn unknown_names_and_values_exit_2() {
-    let (code, err) = mca(&["simulate", "--scenario", "highway", "--out", "/tmp/never"]);
-    assert_eq!(code, 2);
-    assert_one_line(&err);
-    assert!(err.contains("unknown scenario `highway`"), "{err}");
-    let (code, err) = mca(&["recommend-scale", "--scenario", "nowhere.csv"]);
-    assert_eq!(code, 2);
-    assert!(err.contains("nowhere.csv"), "{err}");
-    let (code, err) = mca(&[
-        "simulate",
-        "--scenario",
-        "step",
-        "--algorithm",
-        "magic",
-        "--out",
-        "/tmp/never",
-    ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("magic"), "{err}");
-    let (code, err) = mca(&[
-        "simulate",
-        "--scenario",
-        "step",
-        "--horizon",
-        "1",
-        "--out",
-        "/tmp/never",
-    ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("--horizon"), "{err}");
-    let (code, err) = mca(&[
-        "simulate",
-        "--scenario",
-        "step",
-        "--scale=-1",
-        "--out",
-        "/tmp/never",
-    ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("--scale"), "{err}");
-    let (code, err) = mca(&[
-        "simulate",
-        "--scenario",
-        "step",
-        "--solver",
-        "generated",
-        "--out",
-        "/tmp/never",
-    ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("not built yet"), "{err}");
+    // (arguments, text the message must name, whether it is our one-line message; clap's
+    // own usage errors print the usage too)
+    let cases: [(&[&str], &str, bool); 6] = [
+        (
+            &["simulate", "--scenario", "highway"],
+            "unknown scenario `highway`",
+            true,
+        ),
+        (
+            &["recommend-scale", "--scenario", "nowhere.csv"],
+            "nowhere.csv",
+            true,
+        ),
+        (
+            &["simulate", "--scenario", "step", "--algorithm", "magic"],
+            "magic",
+            false,
+        ),
+        (
+            &["simulate", "--scenario", "step", "--horizon", "1"],
+            "--horizon",
+            false,
+        ),
+        (
+            &["simulate", "--scenario", "step", "--scale=-1"],
+            "--scale",
+            false,
+        ),
+        (
+            &["simulate", "--scenario", "step", "--solver", "generated"],
+            "not built yet",
+            false,
+        ),
+    ];
+    for (args, needle, one_line) in cases {
+        let mut args = args.to_vec();
+        if args[0] == "simulate" {
+            args.extend(["--out", "/tmp/never"]);
+        }
+        let (code, err) = mca(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        if one_line {
+            assert_one_line(&err);
+        }
+        assert!(
+            err.contains(needle),
+            "{args:?}: expected {needle:?} in {err}"
+        );
+    }
 }

@@ -82,3 +82,28 @@ fn every_horizon_of_the_study_runs() {
     }
     check("step", Algorithm::Benchmark, 150, Some(700));
 }
+
+#[test]
+fn parallel_runs_equal_sequential_runs_in_order() {
+    let runs: Vec<_> = [
+        ("slalom", Algorithm::Benchmark),
+        ("step", Algorithm::FrequencySplitting),
+    ]
+    .iter()
+    .map(|&(name, algorithm)| {
+        let cfg = SimConfig {
+            max_steps: Some(700),
+            ..SimConfig::reference(algorithm, 30)
+        };
+        (scenario::builtin(name, 0.01).unwrap(), cfg)
+    })
+    .collect();
+    let parallel = mca::simulate::simulate_all(&runs);
+    assert_eq!(parallel.len(), runs.len());
+    for ((drive, cfg), par) in runs.iter().zip(parallel) {
+        let (par, seq) = (par.unwrap(), simulate(drive, cfg).unwrap());
+        assert_eq!(par.summary.scenario, drive.name);
+        assert_eq!(par.summary.rmse_total, seq.summary.rmse_total);
+        assert_eq!(par.trace.len(), seq.trace.len());
+    }
+}

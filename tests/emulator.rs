@@ -63,7 +63,7 @@ fn emulator_closed_loop_respects_the_actuators_and_never_fails() {
         let run = simulate(&drive, &cfg).unwrap();
         let s = &run.summary;
         assert_eq!(s.solver_failures, 0, "{:?}", s.status_counts);
-        let u = run.actuator.unwrap();
+        let u = run.summary.actuator.unwrap();
         let p = mca::actuator::ActuatorParams::default();
         assert!(
             u.stroke_fraction <= 1.0 && u.max_velocity <= p.max_velocity,

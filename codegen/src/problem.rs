@@ -23,7 +23,7 @@
 
 use crate::condense::PredictionMap;
 use crate::model::{Quantity, AXES, NU, NX};
-use crate::qp::{BoxRow, ConeQp, DiscRow, Row};
+use crate::qp::{BoxRow, ConeQp, DiscRow, Row, INFINITE_BOUND};
 use crate::tuning::Tuning;
 use crate::washout::{self, WashoutWeights};
 use mca_runtime::Chain;
@@ -166,11 +166,22 @@ impl Formulation {
         }
     }
 
-    /// Adds the slack variables δ (from index `base`), their cost and `δ ≥ 0`, and turns the
-    /// tilt-rate rows of axis `ax` (`rows`, one per k) soft: `ω_k − δ_k ≤ ω_th`,
-    /// `ω_k + δ_k ≥ −ω_th`.
-    fn soften(&self, qp: &mut ConeQp, base: usize, ax: usize, rows: std::ops::Range<usize>) {
-        let inf = 1e20;
+    /// Index of the first slack variable: after the inputs (condensed form) or after the
+    /// inputs and states (sparse form).
+    fn slack_base(&self, sparse: bool) -> usize {
+        if sparse {
+            self.n_inputs() + AXES * NX * self.n
+        } else {
+            self.n_inputs()
+        }
+    }
+
+    /// Adds the slack variables δ of axis `ax` (the form's, see [`Self::slack_base`]), their
+    /// cost and `δ ≥ 0`, and turns its tilt-rate rows (`rows`, one per k) soft:
+    /// `ω_k − δ_k ≤ ω_th`, `ω_k + δ_k ≥ −ω_th`.
+    fn soften(&self, qp: &mut ConeQp, sparse: bool, ax: usize, rows: std::ops::Range<usize>) {
+        let base = self.slack_base(sparse);
+        let inf = INFINITE_BOUND;
         let w = 2.0 * self.tuning.soft_tilt_rate.w_delta / self.n as f64;
         let mut extra = Vec::new();
         for (k, r) in rows.enumerate() {
@@ -283,7 +294,7 @@ impl Formulation {
         let scale = 1.0 / n as f64;
         let washout = self.washout(input);
         let tw = &self.tuning.weights;
-        let nvar = AXES * nu + self.n_slack();
+        let nvar = self.slack_base(false) + self.n_slack();
         let mut qp = ConeQp {
             n: nvar,
             q: vec![0.0; nvar],
@@ -332,7 +343,7 @@ impl Formulation {
                     });
                 }
                 if quantity == Quantity::Omega && self.soft_tilt_rate {
-                    self.soften(&mut qp, AXES * nu, ax, first..first + n);
+                    self.soften(&mut qp, false, ax, first..first + n);
                 }
             }
         }
@@ -370,8 +381,7 @@ impl Formulation {
         let washout = self.washout(input);
         let tw = &self.tuning.weights;
         let chain = Chain::new(self.tuning.dt);
-        let nstate = self.n_inputs() + AXES * NX * n;
-        let nvar = nstate + self.n_slack();
+        let nvar = self.slack_base(true) + self.n_slack();
         let mut qp = ConeQp {
             n: nvar,
             q: vec![0.0; nvar],
@@ -441,7 +451,7 @@ impl Formulation {
                     });
                 }
                 if quantity == Quantity::Omega && self.soft_tilt_rate {
-                    self.soften(&mut qp, nstate, ax, first..first + n);
+                    self.soften(&mut qp, true, ax, first..first + n);
                 }
             }
         }
@@ -465,20 +475,24 @@ impl Formulation {
 
     /// The largest slack δ (rad/s) in a solution `z` of the given form (0 when hard).
     pub fn max_slack(&self, z: &[f64], sparse: bool) -> f64 {
-        let base = if sparse {
-            self.n_inputs() + AXES * NX * self.n
-        } else {
-            self.n_inputs()
-        };
         z.iter()
-            .skip(base)
+            .skip(self.slack_base(sparse))
             .take(self.n_slack())
             .fold(0.0, |m: f64, v| m.max(*v))
     }
 
     /// The first move `[j, j_ang]` of each axis from a solution of either form.
     pub fn first_move(&self, z: &[f64]) -> [[f64; NU]; AXES] {
-        let at = |ax, i| z.get(self.input_index(ax, 0, i)).copied().unwrap_or(0.0);
+        self.move_at(z, 0)
+    }
+
+    /// The move `[j, j_ang]` of each axis at sample `k` (0-based) of a solution's plan; zero
+    /// jerk past the horizon.
+    pub fn move_at(&self, z: &[f64], k: usize) -> [[f64; NU]; AXES] {
+        if k >= self.n {
+            return [[0.0; NU]; AXES];
+        }
+        let at = |ax, i| z.get(self.input_index(ax, k, i)).copied().unwrap_or(0.0);
         [[at(0, 0), at(0, 1)], [at(1, 0), at(1, 1)]]
     }
 }

@@ -6,6 +6,9 @@
 //! The constant makes the objective equal the paper's cost value, so two forms of the same
 //! problem (condensed, sparse) can be compared by objective.
 
+/// Bounds at or beyond this magnitude are infinite (DESIGN.md, `qps.jsonl`).
+pub const INFINITE_BOUND: f64 = 1e20;
+
 /// A sparse row: `(column, coefficient)` pairs.
 pub type Row = Vec<(usize, f64)>;
 
