@@ -173,8 +173,13 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<DriveSamples, DriveError> {
 
 impl DriveSamples {
     /// Resamples to a uniform grid `t_0 + i·dt` up to the last sample, by linear interpolation.
-    /// Returns `(t_0, a_long, a_lat)`.
+    /// Returns `(t_0, a_long, a_lat)`; fewer than two samples (which [`parse`] rejects) are
+    /// returned as they are.
     pub fn resample(&self, dt: f64) -> (f64, Vec<f64>, Vec<f64>) {
+        if self.t.len() < 2 || !dt.is_finite() || dt <= 0.0 {
+            let t0 = self.t.first().copied().unwrap_or(0.0);
+            return (t0, self.a_long.clone(), self.a_lat.clone());
+        }
         let t0 = self.t[0];
         let span = self.t[self.t.len() - 1] - t0;
         let count = (span / dt + 1e-9).floor() as usize + 1;
@@ -192,5 +197,30 @@ impl DriveSamples {
             lat.push(self.a_lat[seg] + w * (self.a_lat[seg + 1] - self.a_lat[seg]));
         }
         (t0, long, lat)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resample_interpolates_and_keeps_short_drives_as_they_are() {
+        let d = DriveSamples {
+            t: vec![0.0, 0.02, 0.04],
+            a_long: vec![0.0, 1.0, 0.0],
+            a_lat: vec![2.0; 3],
+        };
+        let (t0, long, lat) = d.resample(0.01);
+        assert_eq!(t0, 0.0);
+        assert_eq!(long.len(), 5);
+        assert!((long[1] - 0.5).abs() < 1e-12 && (long[3] - 0.5).abs() < 1e-12);
+        assert!(lat.iter().all(|v| (v - 2.0).abs() < 1e-12));
+        let empty = DriveSamples {
+            t: vec![],
+            a_long: vec![],
+            a_lat: vec![],
+        };
+        assert_eq!(empty.resample(0.01), (0.0, vec![], vec![]));
     }
 }

@@ -170,8 +170,8 @@ pub fn simulate_all(runs: &[(Drive, SimConfig)]) -> Vec<Result<SimResult, NotAva
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
     let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<Result<SimResult, NotAvailable>>>> =
-        runs.iter().map(|_| Mutex::new(None)).collect();
+    type Slot = Mutex<Option<Result<SimResult, NotAvailable>>>;
+    let slots: Vec<Slot> = runs.iter().map(|_| Mutex::new(None)).collect();
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(runs.len());

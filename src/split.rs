@@ -42,10 +42,15 @@ impl AxisReference {
         Self { f, a, g }
     }
 
-    /// The preview seen at step `i`: samples i+1 ..= i+N, the last sample held past the end.
+    /// The preview seen at step `i`: samples i+1 ..= i+N, the last sample held past the end
+    /// (zeros for an empty reference).
     pub fn preview(&self, i: usize, n: usize) -> AxisPreview {
-        let pick =
-            |v: &Vec<f64>| -> Vec<f64> { (i + 1..=i + n).map(|j| v[j.min(v.len() - 1)]).collect() };
+        // Past the end the last sample holds; an empty reference previews zeros.
+        let pick = |v: &Vec<f64>| -> Vec<f64> {
+            (i + 1..=i + n)
+                .map(|j| v.get(j).or(v.last()).copied().unwrap_or(0.0))
+                .collect()
+        };
         AxisPreview {
             f: pick(&self.f),
             a: pick(&self.a),
@@ -60,4 +65,25 @@ pub fn references(drive: &Drive, k: f64, filter: &Filter) -> [AxisReference; 2] 
         AxisReference::new(&drive.a_long, k, filter, drive.dt),
         AxisReference::new(&drive.a_lat, k, filter, drive.dt),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preview_holds_the_last_sample_and_tolerates_empty_references() {
+        let r = AxisReference {
+            f: vec![1.0, 2.0, 3.0],
+            a: vec![0.0; 3],
+            g: vec![1.0, 2.0, 3.0],
+        };
+        assert_eq!(r.preview(0, 4).f, vec![2.0, 3.0, 3.0, 3.0]);
+        let empty = AxisReference {
+            f: vec![],
+            a: vec![],
+            g: vec![],
+        };
+        assert_eq!(empty.preview(5, 3).g, vec![0.0; 3]);
+    }
 }
