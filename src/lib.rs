@@ -12,6 +12,7 @@ pub mod emulator;
 pub mod filter;
 pub mod hexapod;
 pub mod metrics;
+pub mod online;
 pub mod plant;
 pub mod reference_solver;
 pub mod scale;

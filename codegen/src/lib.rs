@@ -8,10 +8,12 @@
 //! - [`braking`]: the braking constraints.
 //! - [`problem`]: the step's QP/SOCP in condensed and sparse form.
 //! - [`qp`]: the solver-neutral QP type.
+//! - [`kkt`]: the generated solver's data and its offline KKT factorizations.
 #![warn(missing_docs)]
 
 pub mod braking;
 pub mod condense;
+pub mod kkt;
 pub mod model;
 pub mod problem;
 pub mod qp;

@@ -1,14 +1,30 @@
 //! Online side of `mca`: what runs on the motion platform's real-time computer.
 //!
-//! `#![no_std]`, no heap. This crate holds the platform model every other part shares
-//! (the exact zero-order-hold discretisation of the paper's triple integrator) and the
-//! status every solver step reports. The generated solvers build on it.
+//! `#![no_std]`, no heap, generic over the float type ([`Real`]: `f64` on a host, `f32` on a
+//! Cortex-M). It holds the platform model every other part shares (the exact zero-order-hold
+//! discretisation of the paper's triple integrator), the data layout of a generated problem
+//! ([`problem::Problem`], filled in by `mca-codegen` and emitted as a `static`), and the online
+//! solver ([`admm::Admm`]) with its status.
+//!
+//! The solver is one mode behind [`admm::Admm::step`]; a warm start from an explicit table and
+//! an active-set refinement are further modes that read the same [`problem::Problem`].
 #![no_std]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+#[cfg(test)]
+extern crate std;
+
+pub mod admm;
+pub mod cholesky;
 pub mod model;
+pub mod predict;
+pub mod problem;
+pub mod real;
 pub mod status;
 
+pub use admm::{Admm, References, Settings, StepOutput};
 pub use model::{Chain, ChainState, GRAVITY};
+pub use problem::Problem;
+pub use real::Real;
 pub use status::StepStatus;

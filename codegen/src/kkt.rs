@@ -1,0 +1,245 @@
+//! The generated solver's data: the step problem split for ADMM, and the KKT factorizations
+//! that do not change online.
+//!
+//! Per axis the condensed QP is `½uᵀP₀u + qᵀu + Σ g(Au + b)` (see `mca_runtime::problem`).
+//! P₀ holds the output-tracking and input-weight terms, which are fixed for a tuning,
+//! algorithm and horizon; the washout quadratic and the soft tilt-rate penalty act on rows of A
+//! and move into ADMM's proximal step. So `K = P₀ + σI + Aᵀ diag(ρ) A` is fixed per ρ level and
+//! factored here once, by Cholesky. Both axes have the same P₀ and A, hence one K per level.
+
+use crate::model::{Quantity, NU, NX};
+use crate::problem::{Algorithm, Formulation};
+use mca_runtime::problem::{
+    ChainId, OutputSpec, Problem, RowSpec, Target, WashoutSpec, OUTPUTS, ROWS,
+};
+use mca_runtime::{Chain, GRAVITY};
+use nalgebra::DMatrix;
+
+/// How the generator sets the ADMM parameters. Plain data, with documented defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KktSettings {
+    /// Number of ρ levels, spaced by [`Self::level_ratio`] and centred on the balancing
+    /// estimate `tr P₀ / tr(Aᵀ D A)`, D = diag(1/bound²). Default 9.
+    pub levels: usize,
+    /// Ratio between neighbouring ρ levels. Default √10.
+    pub level_ratio: f64,
+    /// σ relative to the mean diagonal of P₀. Default 1e-6.
+    pub sigma_rel: f64,
+}
+
+impl Default for KktSettings {
+    fn default() -> Self {
+        Self {
+            levels: 9,
+            level_ratio: 10f64.sqrt(),
+            sigma_rel: 1e-6,
+        }
+    }
+}
+
+/// The quantities of the rows, in the runtime's row order.
+pub const ROW_QUANTITIES: [Quantity; ROWS] = [
+    Quantity::Omega,
+    Quantity::Theta,
+    Quantity::ThetaBrk,
+    Quantity::V,
+    Quantity::A,
+    Quantity::S,
+    Quantity::SBrk,
+];
+
+/// The data of one generated problem, owned (the runtime's [`Problem`] borrows it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProblemData {
+    /// Horizon N.
+    pub n: usize,
+    /// Sample time, s.
+    pub dt: f64,
+    /// The rows (bounds, functionals, ρ scaling).
+    pub rows: [RowSpec<f64>; ROWS],
+    /// The tracked outputs.
+    pub outputs: [OutputSpec<f64>; OUTPUTS],
+    /// `2 w_j / N`, `2 w_αj / N`.
+    pub input_weight: [f64; NU],
+    /// Washout parameters (θ_0 in rad).
+    pub washout: WashoutSpec<f64>,
+    /// `2 / N`.
+    pub stage_scale: f64,
+    /// w_δ.
+    pub w_delta: f64,
+    /// σ.
+    pub sigma: f64,
+    /// ρ levels, ascending.
+    pub rho_levels: Vec<f64>,
+    /// Relative ρ per stage and row.
+    pub rho_scale: Vec<[f64; ROWS]>,
+    /// Packed Cholesky factors, one per level.
+    pub factors: Vec<f64>,
+}
+
+/// Why the data could not be built.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum KktError {
+    /// K was not positive definite at a level (cannot happen for a valid tuning).
+    #[error("KKT matrix not positive definite at rho level {0}")]
+    NotPositiveDefinite(usize),
+    /// A value is NaN or infinite.
+    #[error("non-finite value in the generated data ({0})")]
+    NonFinite(&'static str),
+}
+
+fn split3(c: &[f64; NX]) -> (ChainId, [f64; 3]) {
+    if c[3..].iter().all(|&v| v == 0.0) {
+        (ChainId::Translation, [c[0], c[1], c[2]])
+    } else {
+        (ChainId::Tilt, [c[3], c[4], c[5]])
+    }
+}
+
+impl ProblemData {
+    /// Builds the data of `formulation` (its soft tilt-rate flag is a runtime setting and
+    /// does not enter the data).
+    pub fn build(formulation: &Formulation, settings: &KktSettings) -> Result<Self, KktError> {
+        let t = &formulation.tuning;
+        let n = formulation.n;
+        let stage_scale = 2.0 / n as f64;
+        let limits = formulation.box_limits();
+        let bound_of = |q: Quantity| {
+            if q == Quantity::SBrk {
+                t.braking.radius
+            } else {
+                limits
+                    .iter()
+                    .find(|(l, _)| *l == q)
+                    .map(|(_, b)| *b)
+                    .unwrap_or(f64::INFINITY)
+            }
+        };
+        let rows = ROW_QUANTITIES.map(|q| {
+            let (chain, c) = split3(&q.functional(t));
+            let bound = bound_of(q);
+            RowSpec { chain, c, bound }
+        });
+        let fs = formulation.algorithm == Algorithm::FrequencySplitting;
+        let w = &t.weights;
+        let g = GRAVITY;
+        let outputs = [
+            OutputSpec {
+                c: [0.0, 0.0, 1.0, g, 0.0, 0.0],
+                weight: stage_scale * w.w_f,
+                target: Target::F,
+            },
+            OutputSpec {
+                c: [0.0, 0.0, 0.0, g, 0.0, 0.0],
+                weight: if fs { stage_scale * w.w_g } else { 0.0 },
+                target: Target::G,
+            },
+            OutputSpec {
+                c: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+                weight: if fs { stage_scale * w.w_a } else { 0.0 },
+                target: Target::A,
+            },
+        ];
+        let input_weight = [stage_scale * w.w_j, stage_scale * w.w_alpha_j];
+
+        // P₀ and AᵀDA (D = diag(1/bound²)) from the prediction maps.
+        let dim = NU * n;
+        let mut p0 = DMatrix::<f64>::zeros(dim, dim);
+        for (o, q) in outputs.iter().zip([Quantity::F, Quantity::G, Quantity::A]) {
+            if o.weight != 0.0 {
+                let m = &formulation.map(q).m;
+                p0 += (m.transpose() * m) * o.weight;
+            }
+        }
+        for k in 0..n {
+            for i in 0..NU {
+                p0[(NU * k + i, NU * k + i)] += input_weight[i];
+            }
+        }
+        let sigma = settings.sigma_rel * p0.trace() / dim as f64;
+        let mut p_reg = p0.clone();
+        for d in 0..dim {
+            p_reg[(d, d)] += sigma;
+        }
+        // Rows are measured against their limits: ρ scale 1/bound² (every stage alike),
+        // centred on ρ̄ = tr P₀ / tr(Aᵀ D A), which balances the two parts of K.
+        let rho_scale = vec![rows.map(|r| 1.0 / (r.bound * r.bound)); n];
+        let mut ata = DMatrix::<f64>::zeros(dim, dim);
+        for (r, q) in ROW_QUANTITIES.iter().enumerate() {
+            let m = &formulation.map(*q).m;
+            ata += (m.transpose() * m) * rho_scale[0][r];
+        }
+        let rho_mid = p0.trace() / ata.trace();
+        let half = (settings.levels.max(1) - 1) as f64 / 2.0;
+        let rho_levels: Vec<f64> = (0..settings.levels.max(1))
+            .map(|i| rho_mid * settings.level_ratio.powf(i as f64 - half))
+            .collect();
+        let mut factors = Vec::with_capacity(rho_levels.len() * dim * (dim + 1) / 2);
+        for (li, &rho) in rho_levels.iter().enumerate() {
+            let k = &p_reg + &ata * rho;
+            let l = k.cholesky().ok_or(KktError::NotPositiveDefinite(li))?.l();
+            for j in 0..dim {
+                for i in j..dim {
+                    factors.push(l[(i, j)]);
+                }
+            }
+        }
+        let wo = &t.washout;
+        let data = Self {
+            n,
+            dt: t.dt,
+            rows,
+            outputs,
+            input_weight,
+            washout: WashoutSpec {
+                k1: wo.k1,
+                k2: wo.k2,
+                k3: wo.k3,
+                delta: wo.delta,
+                s_0: wo.s_0,
+                theta_0: wo.theta_0_deg.to_radians(),
+            },
+            stage_scale,
+            w_delta: t.soft_tilt_rate.w_delta,
+            sigma,
+            rho_levels,
+            rho_scale,
+            factors,
+        };
+        if !data
+            .factors
+            .iter()
+            .chain(&data.rho_levels)
+            .all(|v| v.is_finite())
+        {
+            return Err(KktError::NonFinite("factors"));
+        }
+        Ok(data)
+    }
+
+    /// The chain matrices of the runtime model at this sample time.
+    pub fn chain(&self) -> Chain {
+        Chain::new(self.dt)
+    }
+
+    /// The runtime's view of the data.
+    pub fn problem(&self) -> Problem<'_, f64> {
+        let chain = self.chain();
+        Problem {
+            n: self.n,
+            dt: self.dt,
+            chain_a: chain.a,
+            chain_b: chain.b,
+            rows: self.rows,
+            outputs: self.outputs,
+            input_weight: self.input_weight,
+            washout: self.washout,
+            stage_scale: self.stage_scale,
+            w_delta: self.w_delta,
+            sigma: self.sigma,
+            rho_levels: &self.rho_levels,
+            rho_scale: &self.rho_scale,
+            factors: &self.factors,
+        }
+    }
+}

@@ -1,0 +1,686 @@
+//! ADMM on the condensed step problem, with the KKT factorization computed offline.
+//!
+//! The splitting is OSQP's (Stellato et al. 2020) on `y = A u + b`:
+//!
+//! ```text
+//! ũ      = K⁻¹ (σ u − q + Aᵀ(ρ∘(z − b) − λ))        K = P₀ + σI + Aᵀ diag(ρ) A, factored offline
+//! ỹ      = A ũ + b                                    forward simulation
+//! u      ← α ũ + (1 − α) u                            over-relaxation
+//! z      ← prox_{g/ρ}(α ỹ + (1 − α) z + λ/ρ)          per row, closed form
+//! λ      ← λ + ρ∘(α ỹ + (1 − α) z_old − z)
+//! ```
+//!
+//! What changes every step stays out of K, so nothing is factored online:
+//!
+//! - the references and the measured state enter q and b only (an adjoint sweep and a
+//!   simulation, O(N));
+//! - the **adaptive washout** weights w_s, w_θ multiply s² and θ², which are rows of A. Their
+//!   quadratic lives in the row functions g, whose proximal step is still closed form
+//!   (`y = clamp(ρv / (ρ + w))`), so K, which holds P₀ without them, never changes;
+//! - the **soft tilt-rate bound** `w_δ max(0, |ω| − ω_th)²` (the slack eliminated) is a row
+//!   function too;
+//! - the **braking disc** is the exact Euclidean projection of `(s_brk,long, s_brk,lat)` at each
+//!   stage (both rows carry the same ρ), so the solver handles the true cone, not a polygon.
+//!
+//! ρ adapts between the precomputed levels by OSQP's residual-balancing rule; switching a
+//! level switches the factor, never refactors. Warm start: the previous step's inputs, row
+//! values and duals shifted by one stage.
+
+use crate::cholesky;
+use crate::predict::{adjoint, adjoint_rows, rows_of, simulate, simulate_rows};
+use crate::problem::{Problem, ProblemError, Row, Target, AXES, NU, NX, ROWS};
+use crate::real::Real;
+use crate::status::StepStatus;
+
+/// Solver settings, with documented defaults ([`Settings::default`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings<T> {
+    /// Primal tolerance on `max_i |(A u + b)_i − z_i|`, in each row's unit (rad/s, rad, m/s,
+    /// m/s², m): how far a predicted quantity may sit outside its limit. Default 5e-6.
+    pub eps_prim: T,
+    /// Absolute dual tolerance on `‖P₀u + q + Aᵀλ‖∞` (cost units per input unit). Default 1e-8.
+    pub eps_dual_abs: T,
+    /// Relative dual tolerance, against `max(‖P₀u‖∞, ‖Aᵀλ‖∞, ‖q‖∞)`. Default 1e-4.
+    pub eps_dual_rel: T,
+    /// Hard iteration cap per step. Default 2000.
+    pub max_iter: u32,
+    /// Residuals are checked (and ρ adapted) every this many iterations. Default 5.
+    pub check_every: u32,
+    /// Over-relaxation α in (0, 2). Default 1.6.
+    pub alpha: T,
+    /// Whether ρ moves between the precomputed levels. Default true.
+    pub adapt_rho: bool,
+    /// Tilt-rate bound soft (`w_δ` penalty on the excess) instead of hard. Default false.
+    pub soft_tilt_rate: bool,
+}
+
+impl<T: Real> Default for Settings<T> {
+    fn default() -> Self {
+        Self {
+            eps_prim: T::of(5e-6),
+            eps_dual_abs: T::of(1e-8),
+            eps_dual_rel: T::of(1e-4),
+            max_iter: 2000,
+            check_every: 5,
+            alpha: T::of(1.6),
+            adapt_rho: true,
+            soft_tilt_rate: false,
+        }
+    }
+}
+
+/// The references over the horizon (samples k = 1..N), per axis, m/s².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct References<T, const N: usize> {
+    /// Scaled specific force f̂.
+    pub f: [[T; N]; AXES],
+    /// High-pass part â.
+    pub a: [[T; N]; AXES],
+    /// Low-pass part Ĝ.
+    pub g: [[T; N]; AXES],
+}
+
+impl<T: Real, const N: usize> Default for References<T, N> {
+    fn default() -> Self {
+        Self {
+            f: [[T::ZERO; N]; AXES],
+            a: [[T::ZERO; N]; AXES],
+            g: [[T::ZERO; N]; AXES],
+        }
+    }
+}
+
+/// What one step returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutput<T> {
+    /// The command: `[j, j_ang]` per axis (m/s³, rad/s³), longitudinal first. Its next state
+    /// is within the platform limits whenever that is possible from the measured state.
+    pub command: [[T; NU]; AXES],
+    /// How the command was obtained.
+    pub status: StepStatus,
+    /// ADMM iterations used.
+    pub iterations: u32,
+    /// Final primal residual (relative to the row limits).
+    pub prim_res: T,
+    /// Final dual residual.
+    pub dual_res: T,
+}
+
+type Inputs<T, const N: usize> = [[[T; NU]; N]; AXES];
+type RowValues<T, const N: usize> = [[[T; ROWS]; N]; AXES];
+
+/// The online solver for horizon `N`: a fixed-size workspace, no heap.
+#[derive(Clone, Debug)]
+pub struct Admm<'a, T, const N: usize> {
+    p: Problem<'a, T>,
+    settings: Settings<T>,
+    level: usize,
+    planned: bool,
+    u: Inputs<T, N>,
+    z: RowValues<T, N>,
+    lam: RowValues<T, N>,
+    q: Inputs<T, N>,
+    b: RowValues<T, N>,
+    ut: Inputs<T, N>,
+    /// Both axes' right-hand sides interleaved for the shared factor.
+    pair: [[[T; AXES]; NU]; N],
+    yt: RowValues<T, N>,
+    states: [[T; NX]; N],
+    rows: [[T; ROWS]; N],
+    grad: [[T; NU]; N],
+    grad2: [[T; NU]; N],
+    /// `2/N · w_s` and `2/N · w_θ` of this step, per axis.
+    washout: [(T, T); AXES],
+    /// ρ of every stage and row at the current level, and its inverse.
+    rho: [[T; ROWS]; N],
+    rho_inv: [[T; ROWS]; N],
+    x0: [[T; NX]; AXES],
+}
+
+impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
+    /// A solver for `problem`, which must have horizon `N`.
+    pub fn new(problem: Problem<'a, T>, settings: Settings<T>) -> Result<Self, ProblemError> {
+        problem.check(N)?;
+        let z3 = [[[T::ZERO; ROWS]; N]; AXES];
+        let u3 = [[[T::ZERO; NU]; N]; AXES];
+        // Start at the level nearest the middle: the generator centres the levels on its
+        // estimate of a good ρ.
+        let level = problem.rho_levels.len() / 2;
+        let mut solver = Self {
+            p: problem,
+            settings,
+            level,
+            planned: false,
+            u: u3,
+            z: z3,
+            lam: z3,
+            q: u3,
+            b: z3,
+            ut: u3,
+            pair: [[[T::ZERO; AXES]; NU]; N],
+            yt: z3,
+            states: [[T::ZERO; NX]; N],
+            rows: [[T::ZERO; ROWS]; N],
+            grad: [[T::ZERO; NU]; N],
+            grad2: [[T::ZERO; NU]; N],
+            washout: [(T::ZERO, T::ZERO); AXES],
+            rho: [[T::ONE; ROWS]; N],
+            rho_inv: [[T::ONE; ROWS]; N],
+            x0: [[T::ZERO; NX]; AXES],
+        };
+        solver.set_rho();
+        Ok(solver)
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Settings<T> {
+        &self.settings
+    }
+
+    /// Changes the settings (takes effect at the next step).
+    pub fn set_settings(&mut self, settings: Settings<T>) {
+        self.settings = settings;
+    }
+
+    /// Forgets the warm start: the next step starts cold.
+    pub fn reset(&mut self) {
+        self.planned = false;
+    }
+
+    /// The last step's planned inputs `[j_k, j_ang,k]`, k = 0..N−1, per axis.
+    pub fn plan(&self) -> &[[[T; NU]; N]; AXES] {
+        &self.u
+    }
+
+    /// The ρ level in use (index into the problem's levels).
+    pub fn rho_level(&self) -> usize {
+        self.level
+    }
+
+    /// Recomputes the per-row penalties for the current level.
+    fn set_rho(&mut self) {
+        let base = self.p.rho_levels.get(self.level).copied().unwrap_or(T::ONE);
+        for ((r, ri), s) in self
+            .rho
+            .iter_mut()
+            .zip(self.rho_inv.iter_mut())
+            .zip(self.p.rho_scale)
+        {
+            for i in 0..ROWS {
+                r[i] = base * s[i];
+                ri[i] = T::ONE / r[i];
+            }
+        }
+    }
+
+    /// Solves one step from the measured state `x0` (per axis `[s, v, a, θ, ω, α]`) and the
+    /// references over the horizon. Never panics, never allocates.
+    pub fn step(&mut self, x0: &[[T; NX]; AXES], refs: &References<T, N>) -> StepOutput<T> {
+        let finite = x0.iter().flatten().all(|v| v.is_finite())
+            && [&refs.f, &refs.a, &refs.g]
+                .iter()
+                .all(|r| r.iter().flatten().all(|v| v.is_finite()));
+        if !finite {
+            return self.fallback(x0, StepStatus::NumericalTrouble);
+        }
+        self.x0 = *x0;
+        self.prepare(refs);
+        if self.planned {
+            self.shift();
+        } else {
+            self.cold_start();
+        }
+
+        let s = self.settings;
+        let mut status = StepStatus::IterationCap;
+        let mut iterations = 0;
+        let (mut prim, mut dual) = (T::ZERO, T::ZERO);
+        while iterations < s.max_iter {
+            iterations += 1;
+            if !self.iterate() {
+                return self.fallback(x0, StepStatus::NumericalTrouble);
+            }
+            if iterations % s.check_every.max(1) == 0 || iterations == s.max_iter {
+                let r = self.residuals();
+                prim = r.prim;
+                dual = r.dual;
+                if !(prim.is_finite() && dual.is_finite()) {
+                    return self.fallback(x0, StepStatus::NumericalTrouble);
+                }
+                if prim <= s.eps_prim && dual <= s.eps_dual_abs + s.eps_dual_rel * r.dual_scale {
+                    status = StepStatus::Solved;
+                    break;
+                }
+                if s.adapt_rho {
+                    self.adapt_rho(&r);
+                }
+            }
+        }
+        self.planned = true;
+        let first = [self.u[0][0], self.u[1][0]];
+        let (command, feasible) = self.safe_command(first);
+        if !feasible {
+            status = StepStatus::Infeasible;
+        }
+        StepOutput {
+            command,
+            status,
+            iterations,
+            prim_res: prim,
+            dual_res: dual,
+        }
+    }
+
+    /// Washout weights, free response b and linear cost q of this step.
+    fn prepare(&mut self, refs: &References<T, N>) {
+        let p = &self.p;
+        let zero_u = [[T::ZERO; NU]; N];
+        for ax in 0..AXES {
+            let (w_s, w_t) = p.washout.weights(self.x0[ax][0], self.x0[ax][3]);
+            self.washout[ax] = (p.stage_scale * w_s, p.stage_scale * w_t);
+            simulate(p, &self.x0[ax], &zero_u, &mut self.states);
+            rows_of(p, &self.states, &mut self.b[ax]);
+            // q = Σ_o W_o M_oᵀ (F_o x0 − r_o): the adjoint of the weighted free residuals.
+            let states = &self.states;
+            let reference = |t: Target, k: usize| match t {
+                Target::F => refs.f[ax][k],
+                Target::A => refs.a[ax][k],
+                Target::G => refs.g[ax][k],
+            };
+            adjoint(
+                p,
+                |k| {
+                    let mut g = [T::ZERO; NX];
+                    for o in &p.outputs {
+                        let e = dot6(&o.c, &states[k]) - reference(o.target, k);
+                        for (gi, ci) in g.iter_mut().zip(&o.c) {
+                            *gi += o.weight * e * *ci;
+                        }
+                    }
+                    g
+                },
+                &mut self.q[ax],
+            );
+        }
+    }
+
+    fn cold_start(&mut self) {
+        self.u = [[[T::ZERO; NU]; N]; AXES];
+        self.lam = [[[T::ZERO; ROWS]; N]; AXES];
+        self.yt = self.b;
+        self.z = self.b;
+        self.project();
+    }
+
+    /// Shifts the previous plan one stage forward, holding the last stage.
+    fn shift(&mut self) {
+        fn shift_one<A: Copy, const N: usize>(x: &mut [A; N]) {
+            x.rotate_left(1);
+            if N >= 2 {
+                x[N - 1] = x[N - 2];
+            }
+        }
+        for ax in 0..AXES {
+            shift_one(&mut self.u[ax]);
+            shift_one(&mut self.z[ax]);
+            shift_one(&mut self.lam[ax]);
+        }
+    }
+
+    /// One ADMM iteration over both axes. False on a factor that cannot be used.
+    fn iterate(&mut self) -> bool {
+        let p = &self.p;
+        let s = self.settings;
+        let alpha = s.alpha;
+        let Some(factor) = p.factor(self.level) else {
+            return false;
+        };
+        let rho = &self.rho;
+        for ax in 0..AXES {
+            // rhs = σu − q + Aᵀ(ρ∘(z − b) − λ)
+            let (z, b, lam) = (&self.z[ax], &self.b[ax], &self.lam[ax]);
+            adjoint_rows(
+                p,
+                |k, r| rho[k][r] * (z[k][r] - b[k][r]) - lam[k][r],
+                &mut self.grad,
+            );
+            for ((ut, (u, q)), g) in self.ut[ax]
+                .iter_mut()
+                .zip(self.u[ax].iter().zip(&self.q[ax]))
+                .zip(&self.grad)
+            {
+                for i in 0..NU {
+                    ut[i] = p.sigma * u[i] - q[i] + g[i];
+                }
+            }
+            for (pk, uk) in self.pair.iter_mut().zip(&self.ut[ax]) {
+                for i in 0..NU {
+                    pk[i][ax] = uk[i];
+                }
+            }
+        }
+        // Both axes share K: one sweep over the factor solves both.
+        if !cholesky::solve_many_in_place(factor, self.pair.as_flattened_mut()) {
+            return false;
+        }
+        for ax in 0..AXES {
+            for (pk, uk) in self.pair.iter().zip(self.ut[ax].iter_mut()) {
+                for i in 0..NU {
+                    uk[i] = pk[i][ax];
+                }
+            }
+            simulate_rows(p, &self.x0[ax], &self.ut[ax], &mut self.yt[ax]);
+            for (u, ut) in self.u[ax].iter_mut().zip(&self.ut[ax]) {
+                for i in 0..NU {
+                    u[i] = alpha * ut[i] + (T::ONE - alpha) * u[i];
+                }
+            }
+            for (yt, z) in self.yt[ax].iter_mut().zip(&self.z[ax]) {
+                for r in 0..ROWS {
+                    yt[r] = alpha * yt[r] + (T::ONE - alpha) * z[r];
+                }
+            }
+        }
+        // z ← prox(ỹ + λ/ρ), λ ← λ + ρ(ỹ − z)
+        self.project();
+        for ax in 0..AXES {
+            for (((l, yt), z), rho) in self.lam[ax]
+                .iter_mut()
+                .zip(&self.yt[ax])
+                .zip(&self.z[ax])
+                .zip(&self.rho)
+            {
+                for r in 0..ROWS {
+                    l[r] += rho[r] * (yt[r] - z[r]);
+                }
+            }
+        }
+        true
+    }
+
+    /// `z = prox_{g/ρ}(ỹ + λ/ρ)` for every row of both axes.
+    fn project(&mut self) {
+        let prox = Prox {
+            p: &self.p,
+            rho: &self.rho,
+            rho_inv: &self.rho_inv,
+            soft: self.settings.soft_tilt_rate,
+            washout: self.washout,
+        };
+        prox.apply(&mut self.z, &self.yt, &self.lam);
+    }
+
+    fn residuals(&mut self) -> Residuals<T> {
+        let p = &self.p;
+        let mut out = Residuals {
+            prim: T::ZERO,
+            dual: T::ZERO,
+            dual_scale: T::ZERO,
+            prim_scale: T::ZERO,
+        };
+        let zero = [T::ZERO; NX];
+        for ax in 0..AXES {
+            // Primal: A u + b − z, each row against its limit.
+            simulate(p, &zero, &self.u[ax], &mut self.states);
+            rows_of(p, &self.states, &mut self.rows);
+            for ((a, b), z) in self.rows.iter().zip(&self.b[ax]).zip(&self.z[ax]) {
+                for r in 0..ROWS {
+                    out.prim = out.prim.max(((a[r] + b[r]) - z[r]).abs());
+                    out.prim_scale = out.prim_scale.max((a[r] + b[r]).abs()).max(z[r].abs());
+                }
+            }
+            // Dual: P₀u + q + Aᵀλ, with P₀u = Σ_o W_o M_oᵀ M_o u + R u.
+            let states = &self.states;
+            adjoint(
+                p,
+                |k| {
+                    let mut g = [T::ZERO; NX];
+                    for o in &p.outputs {
+                        let e = dot6(&o.c, &states[k]);
+                        for (gi, ci) in g.iter_mut().zip(&o.c) {
+                            *gi += o.weight * e * *ci;
+                        }
+                    }
+                    g
+                },
+                &mut self.grad,
+            );
+            let lam = &self.lam[ax];
+            adjoint_rows(p, |k, r| lam[k][r], &mut self.grad2);
+            for (k, (pu, aty)) in self.grad.iter().zip(&self.grad2).enumerate() {
+                for i in 0..NU {
+                    let pu_i = pu[i] + p.input_weight[i] * self.u[ax][k][i];
+                    let q = self.q[ax][k][i];
+                    out.dual = out.dual.max((pu_i + q + aty[i]).abs());
+                    out.dual_scale = out
+                        .dual_scale
+                        .max(pu_i.abs())
+                        .max(q.abs())
+                        .max(aty[i].abs());
+                }
+            }
+        }
+        out
+    }
+
+    /// OSQP's rule: ρ ← ρ·√(relative primal / relative dual residual), to the nearest level.
+    fn adapt_rho(&mut self, r: &Residuals<T>) {
+        let tiny = T::of(1e-30);
+        let prim = r.prim / r.prim_scale.max(tiny);
+        let dual = r.dual / r.dual_scale.max(tiny);
+        if !(prim > tiny && dual > tiny) {
+            return;
+        }
+        let levels = self.p.rho_levels;
+        let Some(&current) = levels.get(self.level) else {
+            return;
+        };
+        let target = current * (prim / dual).sqrt();
+        // Nearest level in log scale: compare ratios.
+        let mut best = self.level;
+        let mut best_ratio = T::of(f64::MAX);
+        for (i, &l) in levels.iter().enumerate() {
+            let ratio = if l > target { l / target } else { target / l };
+            if ratio < best_ratio {
+                best_ratio = ratio;
+                best = i;
+            }
+        }
+        // Hysteresis: move only when the target is well away from the current level.
+        let cur_ratio = if current > target {
+            current / target
+        } else {
+            target / current
+        };
+        if best != self.level && cur_ratio > T::of(5.0) {
+            self.level = best;
+            self.set_rho();
+        }
+    }
+
+    /// The command limited so that the next state respects every bound it can, and whether
+    /// that was possible. Each stage-1 row is affine in one input of one chain, so the box
+    /// rows give an interval per input; the disc is an exact projection in the two jerks.
+    fn safe_command(&self, u: [[T; NU]; AXES]) -> ([[T; NU]; AXES], bool) {
+        let p = &self.p;
+        let a = &p.chain_a;
+        let b = &p.chain_b;
+        let soft = self.settings.soft_tilt_rate;
+        let mut out = u;
+        let mut feasible = true;
+        let free = |x: [T; 3]| -> [T; 3] {
+            [
+                a[0][0] * x[0] + a[0][1] * x[1] + a[0][2] * x[2],
+                a[1][1] * x[1] + a[1][2] * x[2],
+                a[2][2] * x[2],
+            ]
+        };
+        // Disc first (the boxes below are then exact, the disc up to their clamp).
+        let r = Row::SBrk as usize;
+        let spec = p.rows[r];
+        let gain = spec.c[0] * b[0] + spec.c[1] * b[1] + spec.c[2] * b[2];
+        let mut f = [T::ZERO; AXES];
+        for ax in 0..AXES {
+            let x = free([self.x0[ax][0], self.x0[ax][1], self.x0[ax][2]]);
+            f[ax] = spec.c[0] * x[0] + spec.c[1] * x[1] + spec.c[2] * x[2];
+        }
+        let s0 = f[0] + gain * out[0][0];
+        let s1 = f[1] + gain * out[1][0];
+        let norm = (s0 * s0 + s1 * s1).sqrt();
+        if norm > spec.bound && gain.abs() > T::ZERO {
+            let k = spec.bound / norm;
+            out[0][0] = (s0 * k - f[0]) / gain;
+            out[1][0] = (s1 * k - f[1]) / gain;
+        }
+        for ax in 0..AXES {
+            for chain in 0..NU {
+                let o = 3 * chain;
+                let x = free([self.x0[ax][o], self.x0[ax][o + 1], self.x0[ax][o + 2]]);
+                let (mut lo, mut hi) = (T::of(-f64::MAX), T::of(f64::MAX));
+                for (ri, spec) in p.rows.iter().enumerate() {
+                    if spec.chain.index() != chain
+                        || ri == Row::SBrk as usize
+                        || (soft && ri == Row::Omega as usize)
+                    {
+                        continue;
+                    }
+                    let g = spec.c[0] * b[0] + spec.c[1] * b[1] + spec.c[2] * b[2];
+                    let fr = spec.c[0] * x[0] + spec.c[1] * x[1] + spec.c[2] * x[2];
+                    if g.abs() > T::ZERO {
+                        let (l, h) = ((-spec.bound - fr) / g, (spec.bound - fr) / g);
+                        let (l, h) = if g > T::ZERO { (l, h) } else { (h, l) };
+                        lo = lo.max(l);
+                        hi = hi.min(h);
+                    } else if fr.abs() > spec.bound {
+                        feasible = false;
+                    }
+                }
+                if lo > hi {
+                    feasible = false;
+                    out[ax][chain] = T::of(0.5) * (lo + hi);
+                } else {
+                    out[ax][chain] = out[ax][chain].clamp_to(lo, hi);
+                }
+            }
+        }
+        (out, feasible)
+    }
+
+    /// A command when the solve cannot be used: the previous plan's next move (zero jerk on
+    /// a cold start), limited like any other.
+    fn fallback(&mut self, x0: &[[T; NX]; AXES], status: StepStatus) -> StepOutput<T> {
+        let finite_state = x0.iter().flatten().all(|v| v.is_finite());
+        if finite_state {
+            self.x0 = *x0;
+        }
+        let mut u = [[T::ZERO; NU]; AXES];
+        if self.planned && N >= 2 {
+            for (ax, uax) in u.iter_mut().enumerate() {
+                let next = self.u[ax][1];
+                if next.iter().all(|v| v.is_finite()) {
+                    *uax = next;
+                }
+            }
+        }
+        self.planned = false;
+        let command = if finite_state {
+            self.safe_command(u).0
+        } else {
+            u
+        };
+        StepOutput {
+            command,
+            status,
+            iterations: 0,
+            prim_res: T::ZERO,
+            dual_res: T::ZERO,
+        }
+    }
+}
+
+/// The row functions' proximal operators at one ρ.
+struct Prox<'a, T, const N: usize> {
+    p: &'a Problem<'a, T>,
+    rho: &'a [[T; ROWS]; N],
+    rho_inv: &'a [[T; ROWS]; N],
+    soft: bool,
+    /// `2/N · w_s` and `2/N · w_θ` per axis.
+    washout: [(T, T); AXES],
+}
+
+impl<T: Real, const N: usize> Prox<'_, T, N> {
+    fn apply(&self, z: &mut RowValues<T, N>, yt: &RowValues<T, N>, lam: &RowValues<T, N>) {
+        let p = &self.p;
+        let w_delta = p.stage_scale * p.w_delta;
+        let b = |r: Row| p.rows[r as usize].bound;
+        let (b_omega, b_theta, b_tbrk, b_v, b_a, b_s) = (
+            b(Row::Omega),
+            b(Row::Theta),
+            b(Row::ThetaBrk),
+            b(Row::V),
+            b(Row::A),
+            b(Row::S),
+        );
+        let radius = b(Row::SBrk);
+        let (io, it, is) = (Row::Omega as usize, Row::Theta as usize, Row::S as usize);
+        for ax in 0..AXES {
+            let (w_s, w_t) = self.washout[ax];
+            for ((((zk, yk), lk), rho), inv) in z[ax]
+                .iter_mut()
+                .zip(&yt[ax])
+                .zip(&lam[ax])
+                .zip(self.rho)
+                .zip(self.rho_inv)
+            {
+                let (kt, ks) = (rho[it] / (rho[it] + w_t), rho[is] / (rho[is] + w_s));
+                let ko = rho[io] / (rho[io] + w_delta);
+                let v: [T; ROWS] = core::array::from_fn(|r| yk[r] + lk[r] * inv[r]);
+                let vo = v[Row::Omega as usize];
+                zk[Row::Omega as usize] = if self.soft {
+                    // Penalty w_δ·max(0, |ω| − ω_th)²: shrink the excess only.
+                    let excess = vo.abs() - b_omega;
+                    if excess <= T::ZERO {
+                        vo
+                    } else if vo < T::ZERO {
+                        -(b_omega + ko * excess)
+                    } else {
+                        b_omega + ko * excess
+                    }
+                } else {
+                    vo.clamp_to(-b_omega, b_omega)
+                };
+                // Washout: ½w·y² plus the box, minimised with ½ρ(y − v)²: shrink, then clamp.
+                zk[Row::Theta as usize] = (kt * v[Row::Theta as usize]).clamp_to(-b_theta, b_theta);
+                zk[Row::ThetaBrk as usize] = v[Row::ThetaBrk as usize].clamp_to(-b_tbrk, b_tbrk);
+                zk[Row::V as usize] = v[Row::V as usize].clamp_to(-b_v, b_v);
+                zk[Row::A as usize] = v[Row::A as usize].clamp_to(-b_a, b_a);
+                zk[Row::S as usize] = (ks * v[Row::S as usize]).clamp_to(-b_s, b_s);
+                zk[Row::SBrk as usize] = v[Row::SBrk as usize];
+            }
+        }
+        // Braking disc over both axes: the exact Euclidean projection at every stage (both
+        // rows carry the same ρ, so it is the exact proximal step).
+        let r = Row::SBrk as usize;
+        let (z0, z1) = z.split_at_mut(1);
+        for (a, b) in z0[0].iter_mut().zip(z1[0].iter_mut()) {
+            let norm = (a[r] * a[r] + b[r] * b[r]).sqrt();
+            if norm > radius {
+                let k = radius / norm;
+                a[r] *= k;
+                b[r] *= k;
+            }
+        }
+    }
+}
+
+struct Residuals<T> {
+    prim: T,
+    dual: T,
+    dual_scale: T,
+    prim_scale: T,
+}
+
+#[inline]
+fn dot6<T: Real>(a: &[T; NX], b: &[T; NX]) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
+}
