@@ -23,7 +23,9 @@ pub mod trace;
 
 pub use mca_codegen::{Algorithm, Formulation, Tuning};
 
-/// What `build.rs` generated from the tuning file.
+/// What `build.rs` generated from the tuning file: the horizon list and, per horizon and
+/// algorithm, a solver module (`n40_fs`, …) with its data as statics.
 pub mod generated {
     include!(concat!(env!("OUT_DIR"), "/horizons.rs"));
+    include!(concat!(env!("OUT_DIR"), "/solvers.rs"));
 }

@@ -7,12 +7,14 @@
 
 use crate::emulator::{ActuatorUse, EmulatorParams, EmulatorPlant};
 use crate::metrics::{self, Summary};
+use crate::online::OnlineSolver;
 use crate::plant::{AxisOutput, ModelPlant, Plant};
 use crate::reference_solver;
 use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
 use mca_codegen::tuning::SoftMode;
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
+use mca_runtime::admm::Settings;
 use mca_runtime::StepStatus;
 use std::time::Instant;
 
@@ -147,21 +149,88 @@ pub fn scale_for(drive: &Drive, cfg: &SimConfig) -> f64 {
 
 /// Runs the closed loop over `drive`.
 pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailable> {
-    if cfg.solver == SolverKind::Generated {
-        return Err(NotAvailable(
-            "--solver generated: the generated solver is not built yet; use --solver reference"
-                .into(),
-        ));
-    }
+    let solver = match cfg.solver {
+        SolverKind::Reference => None,
+        SolverKind::Generated => Some(generated_solver(cfg)?),
+    };
     match cfg.plant {
-        PlantKind::Model => Ok(run(drive, cfg, ModelPlant::new(cfg.tuning.dt), |_| None)),
+        PlantKind::Model => Ok(run(
+            drive,
+            cfg,
+            ModelPlant::new(cfg.tuning.dt),
+            solver,
+            |_| None,
+        )),
         PlantKind::Emulator => Ok(run(
             drive,
             cfg,
             EmulatorPlant::new(EmulatorParams::default(), cfg.tuning.dt),
+            solver,
             |p| Some(p.usage()),
         )),
     }
+}
+
+/// The online settings of a run: the tuning's `generated_solver` table and the run's soft
+/// tilt-rate choice.
+pub fn online_settings(cfg: &SimConfig) -> Settings<f64> {
+    let g = &cfg.tuning.generated_solver;
+    Settings {
+        eps_prim: g.eps_prim,
+        eps_dual_abs: g.eps_dual_abs,
+        eps_dual_rel: g.eps_dual_rel,
+        max_iter: g.max_iter,
+        check_every: g.check_every,
+        alpha: g.alpha,
+        adapt_rho: true,
+        soft_tilt_rate: cfg.soft_tilt_rate(),
+    }
+}
+
+/// The generated solver for a run's algorithm and horizon. The solvers are generated from
+/// `mca.toml` at build time; a run whose tuning differs from it in anything but the online
+/// settings and the scale would solve a different problem, so that is refused.
+pub fn generated_solver(cfg: &SimConfig) -> Result<Box<dyn OnlineSolver>, NotAvailable> {
+    let built = crate::generated::GENERATED;
+    let alg = cfg.algorithm.as_str();
+    if !built.contains(&(alg, cfg.horizon)) {
+        let horizons: Vec<String> = crate::generated::HORIZONS
+            .iter()
+            .map(|n| n.to_string())
+            .collect();
+        return Err(NotAvailable(format!(
+            "--solver generated: horizon {} is not generated (this build has {}); add it to \
+             `horizons` in mca.toml and rebuild, or use --solver reference",
+            cfg.horizon,
+            horizons.join(", ")
+        )));
+    }
+    if !same_problem(&cfg.tuning, &build_tuning()) {
+        return Err(NotAvailable(
+            "--solver generated: the tuning file differs from the one the solvers were \
+             generated from (mca.toml at build time) in the problem itself; edit mca.toml and \
+             rebuild, or use --solver reference"
+                .into(),
+        ));
+    }
+    crate::generated::solver(alg, cfg.horizon, online_settings(cfg))
+        .ok_or_else(|| NotAvailable("--solver generated: the generated data is unreadable".into()))
+}
+
+/// The tuning the solvers were generated from.
+fn build_tuning() -> Tuning {
+    let text = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/mca.toml"));
+    Tuning::from_toml(text, std::path::Path::new("mca.toml")).unwrap_or_default()
+}
+
+/// Whether two tunings pose the same QP (what the generated data depends on).
+fn same_problem(a: &Tuning, b: &Tuning) -> bool {
+    a.dt == b.dt
+        && a.weights == b.weights
+        && a.washout == b.washout
+        && a.limits == b.limits
+        && a.braking == b.braking
+        && a.soft_tilt_rate.w_delta == b.soft_tilt_rate.w_delta
 }
 
 /// Runs every `(drive, config)` pair, spread over the machine's cores; the results come back
@@ -205,6 +274,7 @@ fn run<P: Plant>(
     drive: &Drive,
     cfg: &SimConfig,
     mut plant: P,
+    mut online: Option<Box<dyn OnlineSolver>>,
     usage: impl Fn(&P) -> Option<ActuatorUse>,
 ) -> SimResult {
     let tuning = &cfg.tuning;
@@ -223,31 +293,67 @@ fn run<P: Plant>(
             x0: [out[0].state(), out[1].state()],
             preview: [refs[0].preview(i, form.n), refs[1].preview(i, form.n)],
         };
+        let solve_time_us;
         let started = Instant::now();
-        let sol = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
-        let solve_time_us = started.elapsed().as_secs_f64() * 1e6;
-        let u = if sol.status.is_solved() {
-            plan = sol.inputs;
-            plan_age = 0;
-            form.first_move(&plan)
+        let (u, status, iterations, max_slack);
+        if let Some(solver) = online.as_mut() {
+            // The runtime limits its own command and falls back by itself.
+            let step = solver.step(&input);
+            let elapsed = started.elapsed();
+            solve_time_us = elapsed.as_secs_f64() * 1e6;
+            u = step.command;
+            status = step.status;
+            iterations = step.iterations;
+            max_slack = if form.soft_tilt_rate {
+                tilt_rate_excess(&form, &input, &step.plan)
+            } else {
+                0.0
+            };
         } else {
-            plan_age += 1;
-            form.move_at(&plan, plan_age)
-        };
+            let sol = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
+            solve_time_us = started.elapsed().as_secs_f64() * 1e6;
+            u = if sol.status.is_solved() {
+                plan = sol.inputs;
+                plan_age = 0;
+                form.first_move(&plan)
+            } else {
+                plan_age += 1;
+                form.move_at(&plan, plan_age)
+            };
+            status = sol.status;
+            iterations = sol.iterations;
+            max_slack = sol.max_slack;
+        }
         trace.push(TraceRow {
             t: drive.t0 + i as f64 * drive.dt,
             reference: [at(&refs[0], i), at(&refs[1], i)],
             plant: out,
             input: u,
             solve_time_us,
-            iterations: sol.iterations,
-            status: sol.status,
-            max_slack: sol.max_slack,
+            iterations,
+            status,
+            max_slack,
         });
         plant.step(u);
     }
     let summary = metrics::summarize(drive, cfg, k, &trace, usage(&plant));
     SimResult { trace, summary }
+}
+
+/// The largest tilt-rate excess `max(0, |ω_k| − ω_th)` of a plan: the slack δ it uses.
+pub fn tilt_rate_excess(form: &Formulation, input: &StepInput, plan: &[f64]) -> f64 {
+    let limit = form.tuning.limits.omega();
+    let nu = mca_codegen::model::NU * form.n;
+    let mut worst: f64 = 0.0;
+    for (ax, x0) in input.x0.iter().enumerate() {
+        let Some(u) = plan.get(ax * nu..(ax + 1) * nu) else {
+            continue;
+        };
+        for x in mca_codegen::condense::simulate_axis(x0, u, form.tuning.dt) {
+            worst = worst.max(x[4].abs() - limit);
+        }
+    }
+    worst
 }
 
 fn at(r: &AxisReference, i: usize) -> (f64, f64, f64) {

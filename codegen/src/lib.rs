@@ -8,11 +8,13 @@
 //! - [`braking`]: the braking constraints.
 //! - [`problem`]: the step's QP/SOCP in condensed and sparse form.
 //! - [`qp`]: the solver-neutral QP type.
+//! - [`emit`]: the generated solver modules as formatted Rust source.
 //! - [`kkt`]: the generated solver's data and its offline KKT factorizations.
 #![warn(missing_docs)]
 
 pub mod braking;
 pub mod condense;
+pub mod emit;
 pub mod kkt;
 pub mod model;
 pub mod problem;

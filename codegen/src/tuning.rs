@@ -70,6 +70,8 @@ pub struct Tuning {
     pub soft_tilt_rate: SoftTiltRate,
     /// Settings of the reference (Clarabel) solver.
     pub reference_solver: ReferenceSolver,
+    /// Settings of the generated (online ADMM) solver.
+    pub generated_solver: GeneratedSolver,
 }
 
 impl Default for Tuning {
@@ -85,6 +87,7 @@ impl Default for Tuning {
             scaling: Scaling::default(),
             soft_tilt_rate: SoftTiltRate::default(),
             reference_solver: ReferenceSolver::default(),
+            generated_solver: GeneratedSolver::default(),
         }
     }
 }
@@ -313,7 +316,49 @@ impl Default for ReferenceSolver {
     }
 }
 
+/// Settings of the generated solver's online iteration (ADMM). The defaults are those of
+/// `mca_runtime::admm::Settings`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct GeneratedSolver {
+    /// Primal tolerance: how far a predicted quantity may lie outside its limit, in the
+    /// quantity's unit (rad/s, rad, m/s, m/s², m). Default 5e-6.
+    pub eps_prim: f64,
+    /// Absolute dual tolerance. Default 1e-8.
+    pub eps_dual_abs: f64,
+    /// Relative dual tolerance. Default 1e-4.
+    pub eps_dual_rel: f64,
+    /// Hard iteration cap per step. Default 2000.
+    pub max_iter: u32,
+    /// Residual check (and ρ adaptation) interval, iterations. Default 5.
+    pub check_every: u32,
+    /// Over-relaxation α, in (0, 2). Default 1.6.
+    pub alpha: f64,
+}
+
+impl Default for GeneratedSolver {
+    fn default() -> Self {
+        Self {
+            eps_prim: 5e-6,
+            eps_dual_abs: 1e-8,
+            eps_dual_rel: 1e-4,
+            max_iter: 2000,
+            check_every: 5,
+            alpha: 1.6,
+        }
+    }
+}
+
 impl Tuning {
+    /// A stable 64-bit hash of every setting (FNV-1a over the settings' debug form): names the
+    /// tuning in generated code and table files, so stale output can be recognised.
+    pub fn hash(&self) -> u64 {
+        let text = format!("{self:?}");
+        text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
+
     /// Reads and validates a tuning file.
     pub fn from_file(path: &Path) -> Result<Self, TuningError> {
         let text = std::fs::read_to_string(path).map_err(|source| TuningError::Io {
@@ -455,6 +500,31 @@ impl Tuning {
                 "reference_solver.max_iter",
                 "0".into(),
                 "must be at least 1",
+            ));
+        }
+        let g = &self.generated_solver;
+        positive("generated_solver.eps_prim", g.eps_prim)?;
+        positive("generated_solver.eps_dual_abs", g.eps_dual_abs)?;
+        positive("generated_solver.eps_dual_rel", g.eps_dual_rel)?;
+        if g.max_iter == 0 {
+            return Err(err(
+                "generated_solver.max_iter",
+                "0".into(),
+                "must be at least 1",
+            ));
+        }
+        if g.check_every == 0 {
+            return Err(err(
+                "generated_solver.check_every",
+                "0".into(),
+                "must be at least 1",
+            ));
+        }
+        if !(g.alpha > 0.0 && g.alpha < 2.0) {
+            return Err(err(
+                "generated_solver.alpha",
+                g.alpha.to_string(),
+                "must be in (0, 2)",
             ));
         }
         Ok(())

@@ -1,0 +1,321 @@
+//! Emission of the generated solver modules as Rust source (`quote`, formatted by
+//! `prettyplease`).
+//!
+//! One module per (horizon, algorithm), named `n{N}_{algorithm}` (`n40_fs`), holding the
+//! problem data of [`ProblemData`] as `static`s and a `problem()` that assembles the runtime's
+//! [`Problem`](mca_runtime::problem::Problem) view. Small arrays are literals; a factor array
+//! above [`EmitSettings::blob_threshold`] values is written as a little-endian blob beside the
+//! source and included with `include_bytes!` in an 8-byte-aligned static (a literal array of
+//! 10⁵ floats costs the compiler seconds, the blob nothing).
+
+use crate::kkt::ProblemData;
+use crate::problem::Algorithm;
+use mca_runtime::problem::{ChainId, Target, ROWS};
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+use std::str::FromStr;
+
+/// Emission settings, with documented defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EmitSettings {
+    /// A factor array with more values than this is emitted as an `include_bytes!` blob.
+    /// Default 30 000 (N ≥ 45 at the default 9 ρ levels).
+    pub blob_threshold: usize,
+    /// Also emit `solver()`, the application's horizon-erased constructor
+    /// (`crate::online::boxed`). Default false (a plain data module).
+    pub app_dispatch: bool,
+}
+
+impl Default for EmitSettings {
+    fn default() -> Self {
+        Self {
+            blob_threshold: 30_000,
+            app_dispatch: false,
+        }
+    }
+}
+
+/// One module to emit.
+#[derive(Clone, Debug)]
+pub struct ModuleSpec<'a> {
+    /// The algorithm.
+    pub algorithm: Algorithm,
+    /// Its data.
+    pub data: &'a ProblemData,
+}
+
+/// The emitted source and the blobs it includes (file name in `OUT_DIR`, bytes).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Emitted {
+    /// The formatted Rust source, `@generated` header first.
+    pub code: String,
+    /// Blobs to write beside it.
+    pub blobs: Vec<(String, Vec<u8>)>,
+}
+
+/// Why emission failed.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum EmitError {
+    /// A value is NaN or infinite (`quote` cannot write it).
+    #[error("non-finite value in {0}")]
+    NonFinite(String),
+    /// The generated tokens did not parse (a generator bug).
+    #[error("generated code does not parse: {0}")]
+    Parse(String),
+}
+
+/// The module name of a (horizon, algorithm).
+pub fn module_name(n: usize, algorithm: Algorithm) -> String {
+    format!("n{n}_{}", algorithm.as_str())
+}
+
+fn float(x: f64, what: &str) -> Result<TokenStream, EmitError> {
+    if !x.is_finite() {
+        return Err(EmitError::NonFinite(what.into()));
+    }
+    // `{:e}` is the shortest representation that reads back to the same f64.
+    let lit = Literal::from_str(&format!("{:e}", x.abs()))
+        .map_err(|e| EmitError::Parse(e.to_string()))?;
+    Ok(if x.is_sign_negative() && x != 0.0 {
+        quote!(-#lit)
+    } else {
+        quote!(#lit)
+    })
+}
+
+fn floats(v: &[f64], what: &str) -> Result<Vec<TokenStream>, EmitError> {
+    v.iter().map(|&x| float(x, what)).collect()
+}
+
+fn module(
+    spec: &ModuleSpec,
+    settings: &EmitSettings,
+) -> Result<(TokenStream, Option<(String, Vec<u8>)>), EmitError> {
+    let d = spec.data;
+    let name = module_name(d.n, spec.algorithm);
+    let ident = format_ident!("{}", name);
+    let n = d.n;
+    let n_lit = Literal::usize_unsuffixed(n);
+    let alg = spec.algorithm.as_str();
+    let doc = format!(
+        " Horizon N = {n}, algorithm `{alg}`: {} ρ levels, {} factor values.",
+        d.rho_levels.len(),
+        d.factors.len()
+    );
+    let f = |x: f64, w: &str| float(x, w);
+    let rows = d
+        .rows
+        .iter()
+        .map(|r| {
+            let chain = match r.chain {
+                ChainId::Translation => quote!(ChainId::Translation),
+                ChainId::Tilt => quote!(ChainId::Tilt),
+            };
+            let c = floats(&r.c, "row functional")?;
+            let bound = f(r.bound, "row bound")?;
+            Ok(quote!(RowSpec { chain: #chain, c: [#(#c),*], bound: #bound }))
+        })
+        .collect::<Result<Vec<_>, EmitError>>()?;
+    let outputs = d
+        .outputs
+        .iter()
+        .map(|o| {
+            let c = floats(&o.c, "output functional")?;
+            let w = f(o.weight, "output weight")?;
+            let t = match o.target {
+                Target::F => quote!(Target::F),
+                Target::A => quote!(Target::A),
+                Target::G => quote!(Target::G),
+            };
+            Ok(quote!(OutputSpec { c: [#(#c),*], weight: #w, target: #t }))
+        })
+        .collect::<Result<Vec<_>, EmitError>>()?;
+    let chain = d.chain();
+    let ca = chain
+        .a
+        .iter()
+        .map(|r| {
+            let v = floats(r, "chain A")?;
+            Ok(quote!([#(#v),*]))
+        })
+        .collect::<Result<Vec<_>, EmitError>>()?;
+    let cb = floats(&chain.b, "chain B")?;
+    let iw = floats(&d.input_weight, "input weight")?;
+    let w = &d.washout;
+    let (k1, k2, k3, delta, s_0, theta_0) = (
+        f(w.k1, "k1")?,
+        f(w.k2, "k2")?,
+        f(w.k3, "k3")?,
+        f(w.delta, "delta")?,
+        f(w.s_0, "s_0")?,
+        f(w.theta_0, "theta_0")?,
+    );
+    let (dt, stage_scale, w_delta, sigma) = (
+        f(d.dt, "dt")?,
+        f(d.stage_scale, "stage scale")?,
+        f(d.w_delta, "w_delta")?,
+        f(d.sigma, "sigma")?,
+    );
+    let levels = floats(&d.rho_levels, "rho levels")?;
+    let n_levels = Literal::usize_unsuffixed(levels.len());
+    let scale = d
+        .rho_scale
+        .iter()
+        .map(|r| {
+            let v = floats(r, "rho scale")?;
+            Ok(quote!([#(#v),*]))
+        })
+        .collect::<Result<Vec<_>, EmitError>>()?;
+    let rows_lit = Literal::usize_unsuffixed(ROWS);
+    let n_factors = Literal::usize_unsuffixed(d.factors.len());
+
+    let (factors_items, factors_expr, blob) = if d.factors.len() > settings.blob_threshold {
+        if let Some(bad) = d.factors.iter().find(|v| !v.is_finite()) {
+            return Err(EmitError::NonFinite(format!("factors ({bad})")));
+        }
+        let file = format!("{name}.factors.bin");
+        let bytes: Vec<u8> = d.factors.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let items = quote! {
+            /// The factors' bytes (little-endian f64), aligned so they can be read in place.
+            static FACTOR_BYTES: &super::Aligned<[u8]> =
+                &super::Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/", #file)));
+        };
+        let expr = quote! {
+            {
+                let f: &'static [f64] = bytemuck::try_cast_slice(&FACTOR_BYTES.0).ok()?;
+                if f.len() != #n_factors { return None; }
+                f
+            }
+        };
+        (items, expr, Some((file, bytes)))
+    } else {
+        let v = floats(&d.factors, "factors")?;
+        let items = quote! {
+            /// Packed Cholesky factors of K, one per ρ level.
+            pub static FACTORS: [f64; #n_factors] = [#(#v),*];
+        };
+        (items, quote!(&FACTORS), None)
+    };
+
+    let tokens = quote! {
+        #[doc = #doc]
+        pub mod #ident {
+            use mca_runtime::problem::{ChainId, OutputSpec, Problem, RowSpec, Target, WashoutSpec};
+
+            /// Horizon N, steps.
+            pub const N: usize = #n_lit;
+            /// The algorithm (`fs` or `benchmark`).
+            pub const ALGORITHM: &str = #alg;
+            /// ADMM penalty levels ρ̄.
+            pub static RHO_LEVELS: [f64; #n_levels] = [#(#levels),*];
+            /// Relative ρ per stage and row.
+            pub static RHO_SCALE: [[f64; #rows_lit]; #n_lit] = [#(#scale),*];
+            #factors_items
+
+            /// The runtime's view of this problem (`None` only if the factor blob is unreadable).
+            pub fn problem() -> Option<Problem<'static, f64>> {
+                Some(Problem {
+                    n: N,
+                    dt: #dt,
+                    chain_a: [#(#ca),*],
+                    chain_b: [#(#cb),*],
+                    rows: [#(#rows),*],
+                    outputs: [#(#outputs),*],
+                    input_weight: [#(#iw),*],
+                    washout: WashoutSpec { k1: #k1, k2: #k2, k3: #k3, delta: #delta, s_0: #s_0, theta_0: #theta_0 },
+                    stage_scale: #stage_scale,
+                    w_delta: #w_delta,
+                    sigma: #sigma,
+                    rho_levels: &RHO_LEVELS,
+                    rho_scale: &RHO_SCALE,
+                    factors: #factors_expr,
+                })
+            }
+        }
+    };
+    Ok((tokens, blob))
+}
+
+/// Emits every module, the dispatch by (algorithm, horizon), and a header naming the tuning.
+pub fn emit(
+    specs: &[ModuleSpec],
+    header: &str,
+    settings: &EmitSettings,
+) -> Result<Emitted, EmitError> {
+    let mut items = Vec::new();
+    let mut blobs = Vec::new();
+    for spec in specs {
+        let (tokens, blob) = module(spec, settings)?;
+        items.push(tokens);
+        blobs.extend(blob);
+    }
+    let arms = specs.iter().map(|s| {
+        let ident = format_ident!("{}", module_name(s.data.n, s.algorithm));
+        let alg = s.algorithm.as_str();
+        let n = Literal::usize_unsuffixed(s.data.n);
+        quote!((#alg, #n) => #ident::problem(),)
+    });
+    let list = specs.iter().map(|s| {
+        let alg = s.algorithm.as_str();
+        let n = Literal::usize_unsuffixed(s.data.n);
+        quote!((#alg, #n))
+    });
+    let aligned = if blobs.is_empty() {
+        quote!()
+    } else {
+        quote! {
+            /// 8-byte alignment for an included blob of f64 values.
+            #[repr(C, align(8))]
+            pub struct Aligned<B: ?Sized>(pub B);
+        }
+    };
+    let dispatch = if settings.app_dispatch {
+        let arms = specs.iter().map(|s| {
+            let ident = format_ident!("{}", module_name(s.data.n, s.algorithm));
+            let alg = s.algorithm.as_str();
+            let n = Literal::usize_unsuffixed(s.data.n);
+            quote!((#alg, #n) => crate::online::boxed::<{ #ident::N }>(#ident::problem()?, settings),)
+        });
+        quote! {
+            /// The online solver of `algorithm` at horizon `n`, if generated.
+            pub fn solver(
+                algorithm: &str,
+                n: usize,
+                settings: mca_runtime::admm::Settings<f64>,
+            ) -> Option<Box<dyn crate::online::OnlineSolver>> {
+                match (algorithm, n) {
+                    #(#arms)*
+                    _ => None,
+                }
+            }
+        }
+    } else {
+        quote!()
+    };
+    let file = quote! {
+        #aligned
+        #(#items)*
+
+        /// Every generated (algorithm, horizon).
+        pub const GENERATED: &[(&str, usize)] = &[#(#list),*];
+
+        /// The problem of `algorithm` (`fs`, `benchmark`) at horizon `n`, if generated.
+        pub fn problem(algorithm: &str, n: usize) -> Option<mca_runtime::problem::Problem<'static, f64>> {
+            match (algorithm, n) {
+                #(#arms)*
+                _ => None,
+            }
+        }
+        #dispatch
+    };
+    let parsed: syn::File = syn::parse2(file).map_err(|e| EmitError::Parse(e.to_string()))?;
+    let mut code = String::new();
+    for line in header.lines() {
+        code.push_str("// ");
+        code.push_str(line);
+        code.push('\n');
+    }
+    code.push('\n');
+    code.push_str(&prettyplease::unparse(&parsed));
+    Ok(Emitted { code, blobs })
+}
