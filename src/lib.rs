@@ -9,6 +9,7 @@
 pub mod actuator;
 pub mod drive;
 pub mod emulator;
+pub mod export;
 pub mod filter;
 pub mod hexapod;
 pub mod metrics;

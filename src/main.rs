@@ -6,6 +6,7 @@ use mca::scenario::{self, ScenarioError};
 use mca::simulate::{self, PlantKind, SimConfig, SolverKind};
 use mca::{scale, trace, Algorithm, Tuning};
 use mca_codegen::TuningError;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -65,9 +66,9 @@ struct RunArgs {
     /// Prediction horizon N, steps of dt.
     #[arg(long, default_value_t = 40)]
     horizon: usize,
-    /// Solver for every step.
-    #[arg(long, value_enum, default_value = "reference")]
-    solver: SolverArg,
+    /// Solver for every step [default: reference for simulate, generated for export-qp].
+    #[arg(long, value_enum)]
+    solver: Option<SolverArg>,
     /// Plant of the closed loop.
     #[arg(long, value_enum, default_value = "model")]
     plant: PlantArg,
@@ -89,6 +90,14 @@ struct RunArgs {
 enum Command {
     /// Closed-loop simulation; writes OUT/summary.json and OUT/trace.csv.
     Simulate(RunArgs),
+    /// The first K step QPs of a closed-loop run with their solutions; writes OUT/qps.jsonl.
+    ExportQp {
+        #[command(flatten)]
+        run: RunArgs,
+        /// Number of steps to export (from the start of the drive).
+        #[arg(long, default_value_t = 10)]
+        steps: usize,
+    },
     /// Prints the paper's scaling-factor recommendation for a scenario.
     RecommendScale {
         /// step, multisine, slalom, or a drive CSV.
@@ -133,7 +142,7 @@ fn load_tuning(path: Option<&Path>) -> Result<Tuning, Error> {
     }
 }
 
-fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
+fn config(a: &RunArgs, default_solver: SolverKind) -> Result<(SimConfig, scenario::Drive), Error> {
     let tuning = load_tuning(a.tuning.as_deref())?;
     if !(2..=1000).contains(&a.horizon) {
         return Err(Error::Usage(format!(
@@ -157,8 +166,9 @@ fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
         },
         horizon: a.horizon,
         solver: match a.solver {
-            SolverArg::Generated => SolverKind::Generated,
-            SolverArg::Reference => SolverKind::Reference,
+            Some(SolverArg::Generated) => SolverKind::Generated,
+            Some(SolverArg::Reference) => SolverKind::Reference,
+            None => default_solver,
         },
         plant: match a.plant {
             PlantArg::Model => PlantKind::Model,
@@ -172,11 +182,68 @@ fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
             SoftArg::Off => Some(false),
         },
     };
-    let result = simulate::simulate(&drive, &cfg).map_err(|e| Error::Usage(e.0))?;
-    std::fs::create_dir_all(&a.out).map_err(|source| Error::Output {
-        path: a.out.clone(),
+    Ok((cfg, drive))
+}
+
+fn create_out(dir: &Path) -> Result<(), Error> {
+    std::fs::create_dir_all(dir).map_err(|source| Error::Output {
+        path: dir.to_path_buf(),
         source,
-    })?;
+    })
+}
+
+fn export_cmd(a: &RunArgs, steps: usize) -> Result<(), Error> {
+    if steps == 0 {
+        return Err(Error::Usage("--steps 0: must be at least 1".into()));
+    }
+    let (mut cfg, drive) = config(a, SolverKind::Generated)?;
+    cfg.max_steps = Some(steps);
+    create_out(&a.out)?;
+    let path = a.out.join("qps.jsonl");
+    let io_err = |source| Error::Output {
+        path: path.clone(),
+        source,
+    };
+    let file = std::fs::File::create(&path).map_err(io_err)?;
+    let mut w = std::io::BufWriter::new(file);
+    let mut failed: Option<std::io::Error> = None;
+    let mut written = 0usize;
+    let mut observer = |form: &mca::Formulation,
+                        input: &mca_codegen::StepInput,
+                        plan: &[f64],
+                        time_us: f64,
+                        iterations: u32| {
+        if failed.is_some() {
+            return;
+        }
+        let rec = mca::export::record(form, input, plan, time_us, iterations);
+        let line = serde_json::to_string(&rec).map_err(std::io::Error::other);
+        match line.and_then(|l| writeln!(w, "{l}")) {
+            Ok(()) => written += 1,
+            Err(e) => failed = Some(e),
+        }
+    };
+    simulate::simulate_observed(&drive, &cfg, &mut observer).map_err(|e| Error::Usage(e.0))?;
+    if let Some(e) = failed {
+        return Err(io_err(e));
+    }
+    w.flush().map_err(io_err)?;
+    println!(
+        "{} {} N={} {}: wrote {} QPs to {}",
+        drive.name,
+        cfg.algorithm.as_str(),
+        cfg.horizon,
+        cfg.solver.as_str(),
+        written,
+        path.display()
+    );
+    Ok(())
+}
+
+fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
+    let (cfg, drive) = config(a, SolverKind::Reference)?;
+    let result = simulate::simulate(&drive, &cfg).map_err(|e| Error::Usage(e.0))?;
+    create_out(&a.out)?;
     let out = |name: &str| a.out.join(name);
     trace::write_trace(&out("trace.csv"), &result.trace).map_err(|source| Error::Output {
         path: out("trace.csv"),
@@ -237,6 +304,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Simulate(a) => simulate_cmd(a),
+        Command::ExportQp { run, steps } => export_cmd(run, *steps),
         Command::RecommendScale { scenario, tuning } => recommend_cmd(scenario, tuning.as_deref()),
     };
     match result {

@@ -147,8 +147,21 @@ pub fn scale_for(drive: &Drive, cfg: &SimConfig) -> f64 {
         .unwrap_or(drive.default_scale)
 }
 
+/// What a step observer sees: the step's problem input, the plan the solver returned (the
+/// condensed inputs), its solve time (µs) and iterations.
+pub type StepObserver<'a> = &'a mut dyn FnMut(&Formulation, &StepInput, &[f64], f64, u32);
+
 /// Runs the closed loop over `drive`.
 pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailable> {
+    simulate_observed(drive, cfg, &mut |_, _, _, _, _| {})
+}
+
+/// [`simulate`], calling `observer` after every step.
+pub fn simulate_observed(
+    drive: &Drive,
+    cfg: &SimConfig,
+    observer: StepObserver,
+) -> Result<SimResult, NotAvailable> {
     let solver = match cfg.solver {
         SolverKind::Reference => None,
         SolverKind::Generated => Some(generated_solver(cfg)?),
@@ -159,6 +172,7 @@ pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailabl
             cfg,
             ModelPlant::new(cfg.tuning.dt),
             solver,
+            observer,
             |_| None,
         )),
         PlantKind::Emulator => Ok(run(
@@ -166,6 +180,7 @@ pub fn simulate(drive: &Drive, cfg: &SimConfig) -> Result<SimResult, NotAvailabl
             cfg,
             EmulatorPlant::new(EmulatorParams::default(), cfg.tuning.dt),
             solver,
+            observer,
             |p| Some(p.usage()),
         )),
     }
@@ -275,6 +290,7 @@ fn run<P: Plant>(
     cfg: &SimConfig,
     mut plant: P,
     mut online: Option<Box<dyn OnlineSolver>>,
+    observer: StepObserver,
     usage: impl Fn(&P) -> Option<ActuatorUse>,
 ) -> SimResult {
     let tuning = &cfg.tuning;
@@ -309,11 +325,12 @@ fn run<P: Plant>(
             } else {
                 0.0
             };
+            observer(&form, &input, &step.plan, solve_time_us, iterations);
         } else {
             let sol = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
             solve_time_us = started.elapsed().as_secs_f64() * 1e6;
             u = if sol.status.is_solved() {
-                plan = sol.inputs;
+                plan = sol.inputs.clone();
                 plan_age = 0;
                 form.first_move(&plan)
             } else {
@@ -323,6 +340,7 @@ fn run<P: Plant>(
             status = sol.status;
             iterations = sol.iterations;
             max_slack = sol.max_slack;
+            observer(&form, &input, &sol.inputs, solve_time_us, iterations);
         }
         trace.push(TraceRow {
             t: drive.t0 + i as f64 * drive.dt,

@@ -98,3 +98,109 @@ fn recommend_scale_prints_the_papers_factors() {
         "{text}"
     );
 }
+
+#[test]
+fn export_qp_writes_qps_whose_solution_an_outside_solver_confirms() {
+    let dir = tempfile::tempdir().unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_mca"))
+        .args([
+            "export-qp",
+            "--scenario",
+            "multisine",
+            "--horizon",
+            "25",
+            "--steps",
+            "4",
+            "--out",
+            dir.path().to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let text = std::fs::read_to_string(dir.path().join("qps.jsonl")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4);
+    for line in lines {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let vec = |k: &str| -> Vec<f64> {
+            v[k].as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        };
+        let mat = |k: &str| -> Vec<Vec<f64>> {
+            v[k].as_array()
+                .unwrap()
+                .iter()
+                .map(|r| {
+                    r.as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|x| x.as_f64().unwrap())
+                        .collect()
+                })
+                .collect()
+        };
+        let (n, m) = (
+            v["n"].as_u64().unwrap() as usize,
+            v["m"].as_u64().unwrap() as usize,
+        );
+        let (p, a) = (mat("P"), mat("A"));
+        let (q, l, u, x) = (vec("q"), vec("l"), vec("u"), vec("x"));
+        assert_eq!((n, p.len(), q.len(), x.len()), (100, 100, 100, 100));
+        assert_eq!((a.len(), l.len(), u.len()), (m, m, m));
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(p[i][j], p[j][i]);
+            }
+        }
+        // x is feasible for the exported rows.
+        for ((row, lo), hi) in a.iter().zip(&l).zip(&u) {
+            let ax: f64 = row.iter().zip(&x).map(|(a, b)| a * b).sum();
+            assert!(ax >= lo - 1e-5 && ax <= hi + 1e-5, "{lo} ≤ {ax} ≤ {hi}");
+        }
+        let obj = |z: &[f64]| {
+            let quad: f64 = (0..n)
+                .map(|i| z[i] * (0..n).map(|j| p[i][j] * z[j]).sum::<f64>())
+                .sum();
+            0.5 * quad + q.iter().zip(z).map(|(a, b)| a * b).sum::<f64>()
+        };
+        assert!((obj(&x) - v["objective"].as_f64().unwrap()).abs() < 1e-9);
+        // Clarabel on the exported QP finds nothing better.
+        let qp = mca_codegen::ConeQp {
+            n,
+            p_upper: (0..n)
+                .flat_map(|i| (i..n).map(move |j| (i, j)))
+                .map(|(i, j)| (i, j, p[i][j]))
+                .filter(|e| e.2 != 0.0)
+                .collect(),
+            q: q.clone(),
+            boxes: a
+                .iter()
+                .zip(&l)
+                .zip(&u)
+                .map(|((row, &lo), &hi)| mca_codegen::qp::BoxRow {
+                    row: row
+                        .iter()
+                        .enumerate()
+                        .filter(|e| *e.1 != 0.0)
+                        .map(|(j, c)| (j, *c))
+                        .collect(),
+                    lo,
+                    hi,
+                })
+                .collect(),
+            ..Default::default()
+        };
+        let r = mca::reference_solver::solve_qp(&qp, &Default::default());
+        assert!(r.status.is_solved());
+        let scale = r.objective.abs().max(1e-6);
+        assert!(
+            obj(&x) - r.objective <= 1e-4 * scale,
+            "{} vs {}",
+            obj(&x),
+            r.objective
+        );
+    }
+}

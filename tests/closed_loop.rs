@@ -1,5 +1,6 @@
-//! Closed loop on the model plant: every scenario and algorithm at N = 40 over the full drive,
-//! and every horizon of the paper's study (25 to 150) over the step.
+//! Closed loop on the model plant: every scenario and algorithm at N = 40 over the full drive
+//! (reference path, and the generated solver within 1 % of its RMSE), and every horizon of the
+//! paper's study (25 to 150) over the step.
 
 use mca::scenario;
 use mca::simulate::{simulate, SimConfig};
@@ -50,6 +51,30 @@ fn check(name: &str, algorithm: Algorithm, horizon: usize, steps: Option<usize>)
         "{what}: {} vs {rms_ref}",
         s.rmse_total
     );
+    if steps.is_none() && horizon == 40 {
+        // The generated solver closes the same loop to within 1 % of the reference RMSE.
+        let cfg = SimConfig {
+            solver: mca::simulate::SolverKind::Generated,
+            ..config(algorithm, horizon, steps)
+        };
+        let g = simulate(&drive, &cfg).unwrap().summary;
+        assert_eq!(g.constraint_violations, 0, "{what} generated");
+        assert_eq!(
+            g.solver_failures, 0,
+            "{what} generated: {:?}",
+            g.status_counts
+        );
+        for (axis, r, gen) in [
+            ("long", s.rmse_long, g.rmse_long),
+            ("lat", s.rmse_lat, g.rmse_lat),
+            ("total", s.rmse_total, g.rmse_total),
+        ] {
+            assert!(
+                (gen - r).abs() <= 0.01 * r.max(1e-3),
+                "{what} {axis}: generated {gen} vs reference {r}"
+            );
+        }
+    }
     s.rmse_total
 }
 

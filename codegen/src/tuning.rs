@@ -326,7 +326,7 @@ pub struct GeneratedSolver {
     pub eps_prim: f64,
     /// Absolute dual tolerance. Default 1e-8.
     pub eps_dual_abs: f64,
-    /// Relative dual tolerance. Default 1e-4.
+    /// Relative dual tolerance. Default 3e-5.
     pub eps_dual_rel: f64,
     /// Hard iteration cap per step. Default 2000.
     pub max_iter: u32,
@@ -341,7 +341,7 @@ impl Default for GeneratedSolver {
         Self {
             eps_prim: 5e-6,
             eps_dual_abs: 1e-8,
-            eps_dual_rel: 1e-4,
+            eps_dual_rel: 3e-5,
             max_iter: 2000,
             check_every: 5,
             alpha: 1.6,

@@ -40,7 +40,7 @@ pub struct Settings<T> {
     pub eps_prim: T,
     /// Absolute dual tolerance on `‖P₀u + q + Aᵀλ‖∞` (cost units per input unit). Default 1e-8.
     pub eps_dual_abs: T,
-    /// Relative dual tolerance, against `max(‖P₀u‖∞, ‖Aᵀλ‖∞, ‖q‖∞)`. Default 1e-4.
+    /// Relative dual tolerance, against `max(‖P₀u‖∞, ‖Aᵀλ‖∞, ‖q‖∞)`. Default 3e-5.
     pub eps_dual_rel: T,
     /// Hard iteration cap per step. Default 2000.
     pub max_iter: u32,
@@ -59,7 +59,7 @@ impl<T: Real> Default for Settings<T> {
         Self {
             eps_prim: T::of(5e-6),
             eps_dual_abs: T::of(1e-8),
-            eps_dual_rel: T::of(1e-4),
+            eps_dual_rel: T::of(3e-5),
             max_iter: 2000,
             check_every: 5,
             alpha: T::of(1.6),

@@ -1,0 +1,235 @@
+//! The generated solver against what it must equal: the hand-built data, the reference solver
+//! (Clarabel) on the same QPs, and the runtime's own structural identities.
+
+use mca::online;
+use mca::plant::{ModelPlant, Plant};
+use mca::reference_solver;
+use mca::scenario;
+use mca::split;
+use mca_codegen::kkt::{KktSettings, ProblemData};
+use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
+use mca_runtime::admm::Settings;
+use mca_runtime::problem::Problem;
+use mca_runtime::StepStatus;
+
+fn tuning() -> Tuning {
+    Tuning::from_file(std::path::Path::new("mca.toml")).unwrap()
+}
+
+fn assert_same(a: &Problem<'_, f64>, b: &Problem<'_, f64>) {
+    assert_eq!(a.n, b.n);
+    assert_eq!(a.dt, b.dt);
+    assert_eq!(a.chain_a, b.chain_a);
+    assert_eq!(a.chain_b, b.chain_b);
+    assert_eq!(a.rows, b.rows);
+    assert_eq!(a.outputs, b.outputs);
+    assert_eq!(a.input_weight, b.input_weight);
+    assert_eq!(a.washout, b.washout);
+    assert_eq!(a.stage_scale, b.stage_scale);
+    assert_eq!(a.w_delta, b.w_delta);
+    assert_eq!(a.sigma, b.sigma);
+    assert_eq!(a.rho_levels, b.rho_levels);
+    assert_eq!(a.rho_scale, b.rho_scale);
+    assert_eq!(a.factors, b.factors);
+}
+
+#[test]
+fn generated_data_equals_hand_built_data_bit_for_bit() {
+    // A literal module (N = 25) and a blob module (N = 150), both algorithms.
+    let t = tuning();
+    for (alg, n) in [
+        (Algorithm::FrequencySplitting, 25),
+        (Algorithm::Benchmark, 25),
+        (Algorithm::FrequencySplitting, 150),
+    ] {
+        let generated = mca::generated::problem(alg.as_str(), n).expect("generated");
+        let data =
+            ProblemData::build(&Formulation::new(&t, alg, n), &KktSettings::default()).unwrap();
+        assert_same(&generated, &data.problem());
+    }
+    assert!(mca::generated::problem("fs", 7).is_none());
+    for &n in mca::generated::HORIZONS {
+        assert!(mca::generated::GENERATED.contains(&("fs", n)));
+        assert!(mca::generated::GENERATED.contains(&("benchmark", n)));
+    }
+}
+
+/// Drives the loop with the generated solver and checks a sample of its QPs with Clarabel.
+fn check_against_reference(name: &str, alg: Algorithm, every: usize) {
+    let t = tuning();
+    let n = 40;
+    let drive = scenario::builtin(name, t.dt).unwrap();
+    let refs = split::references(&drive, drive.default_scale, &t.filter);
+    let form = Formulation::new(&t, alg, n);
+    let mut solver = mca::generated::solver(alg.as_str(), n, Settings::default()).unwrap();
+    let mut plant = ModelPlant::new(t.dt);
+    let mut checked = 0;
+    for i in 0..drive.len() {
+        let out = plant.output();
+        let input = StepInput {
+            x0: [out[0].state(), out[1].state()],
+            preview: [refs[0].preview(i, n), refs[1].preview(i, n)],
+        };
+        let step = solver.step(&input);
+        if i % every == 0 {
+            // Clarabel on the sparse form (better conditioned, same optimum and objective).
+            let qp = form.condensed(&input);
+            let r = reference_solver::solve_qp(&form.sparse(&input), &t.reference_solver);
+            // Clarabel's "almost solved" (tolerances 1e-8 relaxed by its own rule) counts.
+            assert!(
+                r.status.is_solved(),
+                "{name} step {i}: reference {:?}",
+                r.status
+            );
+            let what = format!("{name} {} step {i}", alg.as_str());
+            if step.status == StepStatus::Solved {
+                let obj = qp.objective(&step.plan);
+                let gap = (obj - r.objective) / r.objective.abs().max(1e-9);
+                assert!(gap.abs() <= 1e-4, "{what}: gap {gap:e}");
+                let viol = qp.max_violation(&step.plan);
+                assert!(viol <= 1e-5, "{what}: violation {viol:e}");
+                checked += 1;
+            } else {
+                // Any other status must say so; it may not claim an optimum.
+                assert!(!step.status.is_solved(), "{what}: {:?}", step.status);
+            }
+        }
+        plant.step(step.command);
+    }
+    assert!(
+        checked * every * 10 >= drive.len() * 9,
+        "{name}: {checked} checked"
+    );
+}
+
+#[test]
+fn objective_and_feasibility_match_clarabel_on_the_step() {
+    check_against_reference("step", Algorithm::FrequencySplitting, 25);
+    check_against_reference("step", Algorithm::Benchmark, 25);
+}
+
+#[test]
+fn objective_and_feasibility_match_clarabel_on_the_multisine() {
+    check_against_reference("multisine", Algorithm::FrequencySplitting, 40);
+    check_against_reference("multisine", Algorithm::Benchmark, 40);
+}
+
+#[test]
+fn objective_and_feasibility_match_clarabel_on_the_slalom() {
+    check_against_reference("slalom", Algorithm::FrequencySplitting, 50);
+    check_against_reference("slalom", Algorithm::Benchmark, 50);
+}
+
+#[test]
+fn soft_tilt_rate_matches_clarabel_from_a_state_beyond_the_bound() {
+    // ω already 4 °/s: the hard problem is infeasible, the soft one is not.
+    let t = tuning();
+    let n = 30;
+    let form = Formulation::new(&t, Algorithm::FrequencySplitting, n).with_soft_tilt_rate(true);
+    let data = ProblemData::build(&form, &KktSettings::default()).unwrap();
+    let problem = data.problem();
+    let settings = Settings {
+        soft_tilt_rate: true,
+        ..Settings::default()
+    };
+    let mut admm = mca_runtime::Admm::<f64, 30>::new(problem, settings).unwrap();
+    let x0 = [
+        [0.05, 0.1, 0.2, 0.05, 4f64.to_radians(), 0.0],
+        [-0.1, 0.0, 0.0, -0.02, -1f64.to_radians(), 0.0],
+    ];
+    let mut refs = mca_runtime::References::<f64, 30>::default();
+    refs.f[0] = [0.8; 30];
+    refs.g[0] = [0.3; 30];
+    refs.a[0] = [0.5; 30];
+    let out = admm.step(&x0, &refs);
+    assert_eq!(out.status, StepStatus::Solved);
+    let plan: Vec<f64> = admm.plan().iter().flatten().flatten().copied().collect();
+    let preview = |ax: usize| mca_codegen::AxisPreview {
+        f: refs.f[ax].to_vec(),
+        a: refs.a[ax].to_vec(),
+        g: refs.g[ax].to_vec(),
+    };
+    let input = StepInput {
+        x0,
+        preview: [preview(0), preview(1)],
+    };
+    let qp = form.condensed(&input);
+    let x = mca::export::full_solution(&form, &input, &plan);
+    let r = reference_solver::solve_qp(&qp, &t.reference_solver);
+    let gap = (qp.objective(&x) - r.objective) / r.objective.abs();
+    assert!(gap.abs() <= 1e-4, "gap {gap:e}");
+    assert!(qp.max_violation(&x) <= 1e-5);
+    // The slack is really used.
+    assert!(form.max_slack(&x, false) > 1e-3);
+}
+
+#[test]
+fn iteration_cap_still_gives_a_command_within_the_limits() {
+    let t = tuning();
+    let problem = mca::generated::problem("fs", 40).unwrap();
+    let settings = Settings {
+        max_iter: 1,
+        ..Settings::default()
+    };
+    let mut admm = mca_runtime::Admm::<f64, 40>::new(problem, settings).unwrap();
+    let mut refs = mca_runtime::References::<f64, 40>::default();
+    refs.f = [[3.0; 40], [-3.0; 40]];
+    refs.a = [[3.0; 40], [-3.0; 40]];
+    let chain = mca_runtime::Chain::new(t.dt);
+    // States near the limits, moving towards them.
+    let x0 = [
+        [0.3, 0.2, 0.5, 0.4, 0.05, 0.1],
+        [-0.3, -0.15, -0.4, -0.3, -0.045, -0.1],
+    ];
+    let out = admm.step(&x0, &refs);
+    assert_eq!(out.status, StepStatus::IterationCap);
+    for (ax, x) in x0.iter().enumerate() {
+        let tr = chain.step(
+            mca_runtime::ChainState::from_array([x[0], x[1], x[2]]),
+            out.command[ax][0],
+        );
+        let ti = chain.step(
+            mca_runtime::ChainState::from_array([x[3], x[4], x[5]]),
+            out.command[ax][1],
+        );
+        let l = &t.limits;
+        assert!(ti.v.abs() <= l.omega() + 1e-12, "omega {}", ti.v);
+        assert!(ti.p.abs() <= l.theta() + 1e-12);
+        assert!(tr.p.abs() <= l.s + 1e-12 && tr.v.abs() <= l.v && tr.a.abs() <= l.a + 1e-12);
+    }
+}
+
+#[test]
+fn non_finite_input_is_numerical_trouble_with_a_finite_command() {
+    let problem = mca::generated::problem("benchmark", 25).unwrap();
+    let mut admm = mca_runtime::Admm::<f64, 25>::new(problem, Settings::default()).unwrap();
+    let refs = mca_runtime::References::<f64, 25>::default();
+    let mut x0 = [[0.0; 6]; 2];
+    x0[1][2] = f64::NAN;
+    let out = admm.step(&x0, &refs);
+    assert_eq!(out.status, StepStatus::NumericalTrouble);
+    assert!(out.command.iter().flatten().all(|v| v.is_finite()));
+}
+
+#[test]
+fn hand_built_solver_runs_the_generated_way() {
+    // The application's run-time path (hand_built) and the generated statics agree.
+    let t = tuning();
+    let form = Formulation::new(&t, Algorithm::FrequencySplitting, 35);
+    let mut a =
+        online::for_problem(online::hand_built(&form).unwrap(), Settings::default()).unwrap();
+    let mut b = mca::generated::solver("fs", 35, Settings::default()).unwrap();
+    let drive = scenario::builtin("multisine", t.dt).unwrap();
+    let refs = split::references(&drive, drive.default_scale, &t.filter);
+    let mut plant = ModelPlant::new(t.dt);
+    for i in 0..300 {
+        let out = plant.output();
+        let input = StepInput {
+            x0: [out[0].state(), out[1].state()],
+            preview: [refs[0].preview(i, 35), refs[1].preview(i, 35)],
+        };
+        let (sa, sb) = (a.step(&input), b.step(&input));
+        assert_eq!(sa, sb, "step {i}");
+        plant.step(sa.command);
+    }
+}
