@@ -11,6 +11,21 @@ if ! command -v cargo >/dev/null; then
 fi
 rustup component add rustfmt >/dev/null 2>&1 || true
 
+# OSQP 0.6 (the comparison solver of `mca bench`) builds its bundled C sources with cmake.
+if ! command -v cmake >/dev/null; then
+    if command -v apt-get >/dev/null; then
+        SUDO=""
+        [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+        $SUDO apt-get install -y cmake >/dev/null 2>&1 \
+            || { $SUDO apt-get update >/dev/null && $SUDO apt-get install -y cmake >/dev/null; }
+    else
+        echo "scripts/test.sh: cmake not found and no apt-get: install cmake first" >&2
+        exit 1
+    fi
+fi
+# CMake 4 dropped compatibility with the bundled OSQP's minimum version; this restores it.
+export CMAKE_POLICY_VERSION_MINIMUM=3.5
+
 cargo fmt --all -- --check
 # Release profile: the closed-loop tests solve tens of thousands of QPs.
 cargo test --release --workspace --all-targets

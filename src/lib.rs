@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod actuator;
+pub mod bench;
 pub mod drive;
 pub mod emulator;
 pub mod export;

@@ -98,6 +98,28 @@ enum Command {
         #[arg(long, default_value_t = 10)]
         steps: usize,
     },
+    /// Per-step solve times of the generated solver, Clarabel and OSQP on the same QP
+    /// sequences, with accuracy and ratios; prints a Markdown table.
+    Bench {
+        /// Scenarios (step, multisine, slalom or drive CSVs), comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "step,multisine,slalom")]
+        scenario: Vec<String>,
+        /// Horizons, comma-separated (each must be generated).
+        #[arg(long, value_delimiter = ',', default_value = "25,40,150")]
+        horizon: Vec<usize>,
+        /// Algorithm.
+        #[arg(long, value_enum, default_value = "fs")]
+        algorithm: AlgorithmArg,
+        /// Only the first K steps of every drive.
+        #[arg(long)]
+        max_steps: Option<usize>,
+        /// Tuning file (default: mca.toml if present).
+        #[arg(long)]
+        tuning: Option<PathBuf>,
+        /// Also write OUT/bench.json and OUT/bench.md.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Prints the paper's scaling-factor recommendation for a scenario.
     RecommendScale {
         /// step, multisine, slalom, or a drive CSV.
@@ -273,6 +295,68 @@ fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
     Ok(())
 }
 
+struct BenchArgs<'a> {
+    scenarios: &'a [String],
+    horizons: &'a [usize],
+    algorithm: AlgorithmArg,
+    max_steps: Option<usize>,
+    tuning: Option<&'a Path>,
+    out: Option<&'a Path>,
+}
+
+fn bench_cmd(a: BenchArgs) -> Result<(), Error> {
+    let tuning = load_tuning(a.tuning)?;
+    let algorithm = match a.algorithm {
+        AlgorithmArg::Fs => Algorithm::FrequencySplitting,
+        AlgorithmArg::Benchmark => Algorithm::Benchmark,
+    };
+    for &n in a.horizons {
+        if !mca::generated::GENERATED.contains(&(algorithm.as_str(), n)) {
+            return Err(Error::Usage(format!(
+                "--horizon {n}: not generated (this build has {:?})",
+                mca::generated::HORIZONS
+            )));
+        }
+    }
+    if a.max_steps == Some(0) {
+        return Err(Error::Usage("--max-steps 0: must be at least 1".into()));
+    }
+    let drives = a
+        .scenarios
+        .iter()
+        .map(|s| scenario::load(s, tuning.dt))
+        .collect::<Result<Vec<_>, _>>()?;
+    let started = std::time::Instant::now();
+    let rows = mca::bench::run(
+        &tuning,
+        algorithm,
+        &drives,
+        a.horizons,
+        a.max_steps,
+        |what| {
+            eprintln!(
+                "mca bench: {what} ({:.0} s)",
+                started.elapsed().as_secs_f64()
+            )
+        },
+    );
+    let table = mca::bench::table(&rows);
+    println!("{table}");
+    if let Some(dir) = a.out {
+        create_out(dir)?;
+        let write = |name: &str, text: String| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(|source| Error::Output { path, source })
+        };
+        write("bench.md", table)?;
+        write(
+            "bench.json",
+            serde_json::to_string_pretty(&rows).unwrap_or_default(),
+        )?;
+    }
+    Ok(())
+}
+
 fn recommend_cmd(spec: &str, tuning: Option<&Path>) -> Result<(), Error> {
     let tuning = load_tuning(tuning)?;
     let drive = scenario::load(spec, tuning.dt)?;
@@ -305,6 +389,21 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Simulate(a) => simulate_cmd(a),
         Command::ExportQp { run, steps } => export_cmd(run, *steps),
+        Command::Bench {
+            scenario,
+            horizon,
+            algorithm,
+            max_steps,
+            tuning,
+            out,
+        } => bench_cmd(BenchArgs {
+            scenarios: scenario,
+            horizons: horizon,
+            algorithm: *algorithm,
+            max_steps: *max_steps,
+            tuning: tuning.as_deref(),
+            out: out.as_deref(),
+        }),
         Command::RecommendScale { scenario, tuning } => recommend_cmd(scenario, tuning.as_deref()),
     };
     match result {

@@ -113,7 +113,7 @@ fn bad_tuning_names_the_key() {
 fn unknown_names_and_values_exit_2() {
     // (arguments, text the message must name, whether it is our one-line message; clap's
     // own usage errors print the usage too)
-    let cases: [(&[&str], &str, bool); 6] = [
+    let cases: [(&[&str], &str, bool); 7] = [
         (
             &["simulate", "--scenario", "highway"],
             "unknown scenario `highway`",
@@ -140,9 +140,30 @@ fn unknown_names_and_values_exit_2() {
             false,
         ),
         (
-            &["simulate", "--scenario", "step", "--solver", "generated"],
-            "not built yet",
-            false,
+            &[
+                "simulate",
+                "--scenario",
+                "step",
+                "--solver",
+                "generated",
+                "--horizon",
+                "33",
+            ],
+            "horizon 33 is not generated",
+            true,
+        ),
+        (
+            &[
+                "export-qp",
+                "--scenario",
+                "step",
+                "--steps",
+                "0",
+                "--out",
+                "/tmp/never",
+            ],
+            "--steps 0",
+            true,
         ),
     ];
     for (args, needle, one_line) in cases {
