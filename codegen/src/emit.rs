@@ -73,8 +73,9 @@ fn float(x: f64, what: &str) -> Result<TokenStream, EmitError> {
     if !x.is_finite() {
         return Err(EmitError::NonFinite(what.into()));
     }
-    // `{:e}` is the shortest representation that reads back to the same f64.
-    let lit = Literal::from_str(&format!("{:e}", x.abs()))
+    // `{:?}` is the shortest representation that reads back to the same f64 (`0.01`,
+    // `1.666666666666667e-7`).
+    let lit = Literal::from_str(&format!("{:?}", x.abs()))
         .map_err(|e| EmitError::Parse(e.to_string()))?;
     Ok(if x.is_sign_negative() && x != 0.0 {
         quote!(-#lit)
