@@ -15,9 +15,21 @@ use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 use std::str::FromStr;
 
+/// The float type of the emitted data (the runtime solver is generic over it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FloatType {
+    /// `f64`: hosts.
+    #[default]
+    F64,
+    /// `f32`: microcontrollers with a single-precision FPU (values rounded to nearest).
+    F32,
+}
+
 /// Emission settings, with documented defaults.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EmitSettings {
+    /// Float type of the data. Default `f64`.
+    pub float: FloatType,
     /// A factor array with more values than this is emitted as an `include_bytes!` blob.
     /// Default 30 000 (N ≥ 45 at the default 9 ρ levels).
     pub blob_threshold: usize,
@@ -29,6 +41,7 @@ pub struct EmitSettings {
 impl Default for EmitSettings {
     fn default() -> Self {
         Self {
+            float: FloatType::F64,
             blob_threshold: 30_000,
             app_dispatch: false,
         }
@@ -69,14 +82,29 @@ pub fn module_name(n: usize, algorithm: Algorithm) -> String {
     format!("n{n}_{}", algorithm.as_str())
 }
 
+thread_local! {
+    // The float type of the module being emitted (emission is single-threaded and short).
+    static FLOAT: std::cell::Cell<FloatType> = const { std::cell::Cell::new(FloatType::F64) };
+}
+
+fn float_type() -> TokenStream {
+    match FLOAT.with(|f| f.get()) {
+        FloatType::F64 => quote!(f64),
+        FloatType::F32 => quote!(f32),
+    }
+}
+
 fn float(x: f64, what: &str) -> Result<TokenStream, EmitError> {
     if !x.is_finite() {
         return Err(EmitError::NonFinite(what.into()));
     }
-    // `{:?}` is the shortest representation that reads back to the same f64 (`0.01`,
+    // `{:?}` is the shortest representation that reads back to the same value (`0.01`,
     // `1.666666666666667e-7`).
-    let lit = Literal::from_str(&format!("{:?}", x.abs()))
-        .map_err(|e| EmitError::Parse(e.to_string()))?;
+    let text = match FLOAT.with(|f| f.get()) {
+        FloatType::F64 => format!("{:?}", x.abs()),
+        FloatType::F32 => format!("{:?}", x.abs() as f32),
+    };
+    let lit = Literal::from_str(&text).map_err(|e| EmitError::Parse(e.to_string()))?;
     Ok(if x.is_sign_negative() && x != 0.0 {
         quote!(-#lit)
     } else {
@@ -168,6 +196,7 @@ fn module(
         })
         .collect::<Result<Vec<_>, EmitError>>()?;
     let rows_lit = Literal::usize_unsuffixed(ROWS);
+    let ty = float_type();
     let n_factors = Literal::usize_unsuffixed(d.factors.len());
 
     let (factors_items, factors_expr, blob) = if d.factors.len() > settings.blob_threshold {
@@ -175,15 +204,22 @@ fn module(
             return Err(EmitError::NonFinite(format!("factors ({bad})")));
         }
         let file = format!("{name}.factors.bin");
-        let bytes: Vec<u8> = d.factors.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let bytes: Vec<u8> = match settings.float {
+            FloatType::F64 => d.factors.iter().flat_map(|v| v.to_le_bytes()).collect(),
+            FloatType::F32 => d
+                .factors
+                .iter()
+                .flat_map(|v| (*v as f32).to_le_bytes())
+                .collect(),
+        };
         let items = quote! {
-            /// The factors' bytes (little-endian f64), aligned so they can be read in place.
+            /// The factors' bytes (little-endian floats), aligned so they can be read in place.
             static FACTOR_BYTES: &super::Aligned<[u8]> =
                 &super::Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/", #file)));
         };
         let expr = quote! {
             {
-                let f: &'static [f64] = bytemuck::try_cast_slice(&FACTOR_BYTES.0).ok()?;
+                let f: &'static [#ty] = bytemuck::try_cast_slice(&FACTOR_BYTES.0).ok()?;
                 if f.len() != #n_factors { return None; }
                 f
             }
@@ -193,7 +229,7 @@ fn module(
         let v = floats(&d.factors, "factors")?;
         let items = quote! {
             /// Packed Cholesky factors of K, one per ρ level.
-            pub static FACTORS: [f64; #n_factors] = [#(#v),*];
+            pub static FACTORS: [#ty; #n_factors] = [#(#v),*];
         };
         (items, quote!(&FACTORS), None)
     };
@@ -208,13 +244,13 @@ fn module(
             /// The algorithm (`fs` or `benchmark`).
             pub const ALGORITHM: &str = #alg;
             /// ADMM penalty levels ρ̄.
-            pub static RHO_LEVELS: [f64; #n_levels] = [#(#levels),*];
+            pub static RHO_LEVELS: [#ty; #n_levels] = [#(#levels),*];
             /// Relative ρ per stage and row.
-            pub static RHO_SCALE: [[f64; #rows_lit]; #n_lit] = [#(#scale),*];
+            pub static RHO_SCALE: [[#ty; #rows_lit]; #n_lit] = [#(#scale),*];
             #factors_items
 
             /// The runtime's view of this problem (`None` only if the factor blob is unreadable).
-            pub fn problem() -> Option<Problem<'static, f64>> {
+            pub fn problem() -> Option<Problem<'static, #ty>> {
                 Some(Problem {
                     n: N,
                     dt: #dt,
@@ -243,6 +279,8 @@ pub fn emit(
     header: &str,
     settings: &EmitSettings,
 ) -> Result<Emitted, EmitError> {
+    FLOAT.with(|f| f.set(settings.float));
+    let ty = float_type();
     let mut items = Vec::new();
     let mut blobs = Vec::new();
     for spec in specs {
@@ -265,7 +303,7 @@ pub fn emit(
         quote!()
     } else {
         quote! {
-            /// 8-byte alignment for an included blob of f64 values.
+            /// 8-byte alignment for an included blob of float values.
             #[repr(C, align(8))]
             pub struct Aligned<B: ?Sized>(pub B);
         }
@@ -282,7 +320,7 @@ pub fn emit(
             pub fn solver(
                 algorithm: &str,
                 n: usize,
-                settings: mca_runtime::admm::Settings<f64>,
+                settings: mca_runtime::admm::Settings<#ty>,
             ) -> Option<Box<dyn crate::online::OnlineSolver>> {
                 match (algorithm, n) {
                     #(#arms)*
@@ -301,7 +339,7 @@ pub fn emit(
         pub const GENERATED: &[(&str, usize)] = &[#(#list),*];
 
         /// The problem of `algorithm` (`fs`, `benchmark`) at horizon `n`, if generated.
-        pub fn problem(algorithm: &str, n: usize) -> Option<mca_runtime::problem::Problem<'static, f64>> {
+        pub fn problem(algorithm: &str, n: usize) -> Option<mca_runtime::problem::Problem<'static, #ty>> {
             match (algorithm, n) {
                 #(#arms)*
                 _ => None,

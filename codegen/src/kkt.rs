@@ -25,6 +25,9 @@ pub struct KktSettings {
     pub level_ratio: f64,
     /// σ relative to the mean diagonal of P₀. Default 1e-6.
     pub sigma_rel: f64,
+    /// Row r's ρ scale is `bound_r^(−power)`. Default 2 (every row measured against its
+    /// limit).
+    pub rho_bound_power: f64,
 }
 
 impl Default for KktSettings {
@@ -33,6 +36,7 @@ impl Default for KktSettings {
             levels: 9,
             level_ratio: 10f64.sqrt(),
             sigma_rel: 1e-6,
+            rho_bound_power: 2.0,
         }
     }
 }
@@ -163,7 +167,7 @@ impl ProblemData {
         }
         // Rows are measured against their limits: ρ scale 1/bound² (every stage alike),
         // centred on ρ̄ = tr P₀ / tr(Aᵀ D A), which balances the two parts of K.
-        let rho_scale = vec![rows.map(|r| 1.0 / (r.bound * r.bound)); n];
+        let rho_scale = vec![rows.map(|r| r.bound.powf(-settings.rho_bound_power)); n];
         let mut ata = DMatrix::<f64>::zeros(dim, dim);
         for (r, q) in ROW_QUANTITIES.iter().enumerate() {
             let m = &formulation.map(*q).m;

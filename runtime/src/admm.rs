@@ -27,7 +27,9 @@
 //! values and duals shifted by one stage.
 
 use crate::cholesky;
-use crate::predict::{adjoint, adjoint_rows, rows_of, simulate, simulate_rows};
+use crate::predict::{
+    adjoint, adjoint_rows, chain_step, dot3, rows_of, simulate, TILT_ROWS, TRANSLATION_ROWS,
+};
 use crate::problem::{Problem, ProblemError, Row, Target, AXES, NU, NX, ROWS};
 use crate::real::Real;
 use crate::status::StepStatus;
@@ -119,9 +121,10 @@ pub struct Admm<'a, T, const N: usize> {
     u: Inputs<T, N>,
     z: RowValues<T, N>,
     lam: RowValues<T, N>,
+    /// Row weights of the next right-hand side, `ρ∘(z − b) − λ`.
+    w: RowValues<T, N>,
     q: Inputs<T, N>,
     b: RowValues<T, N>,
-    ut: Inputs<T, N>,
     /// Both axes' right-hand sides interleaved for the shared factor.
     pair: [[[T; AXES]; NU]; N],
     yt: RowValues<T, N>,
@@ -154,9 +157,9 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             u: u3,
             z: z3,
             lam: z3,
+            w: z3,
             q: u3,
             b: z3,
-            ut: u3,
             pair: [[[T::ZERO; AXES]; NU]; N],
             yt: z3,
             states: [[T::ZERO; NX]; N],
@@ -230,6 +233,7 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         } else {
             self.cold_start();
         }
+        self.refresh_w();
 
         let s = self.settings;
         let mut status = StepStatus::IterationCap;
@@ -310,6 +314,8 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         self.yt = self.b;
         self.z = self.b;
         self.project();
+        // The projection's dual step is not wanted here: start from λ = 0.
+        self.lam = [[[T::ZERO; ROWS]; N]; AXES];
     }
 
     /// Shifts the previous plan one stage forward, holding the last stage.
@@ -328,34 +334,29 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
     }
 
     /// One ADMM iteration over both axes. False on a factor that cannot be used.
+    ///
+    /// Four passes: the adjoint of the row weights `w = ρ∘(z − b) − λ` into the right-hand
+    /// side, one sweep of the shared factor for both axes, the simulation of ũ fused with the
+    /// over-relaxation, and the proximal step fused with the dual update and the next `w`.
     fn iterate(&mut self) -> bool {
         let p = &self.p;
-        let s = self.settings;
-        let alpha = s.alpha;
+        let alpha = self.settings.alpha;
+        let beta = T::ONE - alpha;
         let Some(factor) = p.factor(self.level) else {
             return false;
         };
-        let rho = &self.rho;
         for ax in 0..AXES {
-            // rhs = σu − q + Aᵀ(ρ∘(z − b) − λ)
-            let (z, b, lam) = (&self.z[ax], &self.b[ax], &self.lam[ax]);
-            adjoint_rows(
-                p,
-                |k, r| rho[k][r] * (z[k][r] - b[k][r]) - lam[k][r],
-                &mut self.grad,
-            );
-            for ((ut, (u, q)), g) in self.ut[ax]
+            let w = &self.w[ax];
+            adjoint_rows(p, |k, r| w[k][r], &mut self.grad);
+            for (((pk, u), q), g) in self
+                .pair
                 .iter_mut()
-                .zip(self.u[ax].iter().zip(&self.q[ax]))
+                .zip(&self.u[ax])
+                .zip(&self.q[ax])
                 .zip(&self.grad)
             {
                 for i in 0..NU {
-                    ut[i] = p.sigma * u[i] - q[i] + g[i];
-                }
-            }
-            for (pk, uk) in self.pair.iter_mut().zip(&self.ut[ax]) {
-                for i in 0..NU {
-                    pk[i][ax] = uk[i];
+                    pk[i][ax] = p.sigma * u[i] - q[i] + g[i];
                 }
             }
         }
@@ -363,42 +364,37 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         if !cholesky::solve_many_in_place(factor, self.pair.as_flattened_mut()) {
             return false;
         }
+        let (a, b) = (&p.chain_a, &p.chain_b);
         for ax in 0..AXES {
-            for (pk, uk) in self.pair.iter().zip(self.ut[ax].iter_mut()) {
-                for i in 0..NU {
-                    uk[i] = pk[i][ax];
-                }
-            }
-            simulate_rows(p, &self.x0[ax], &self.ut[ax], &mut self.yt[ax]);
-            for (u, ut) in self.u[ax].iter_mut().zip(&self.ut[ax]) {
-                for i in 0..NU {
-                    u[i] = alpha * ut[i] + (T::ONE - alpha) * u[i];
-                }
-            }
-            for (yt, z) in self.yt[ax].iter_mut().zip(&self.z[ax]) {
-                for r in 0..ROWS {
-                    yt[r] = alpha * yt[r] + (T::ONE - alpha) * z[r];
-                }
-            }
-        }
-        // z ← prox(ỹ + λ/ρ), λ ← λ + ρ(ỹ − z)
-        self.project();
-        for ax in 0..AXES {
-            for (((l, yt), z), rho) in self.lam[ax]
-                .iter_mut()
-                .zip(&self.yt[ax])
+            let x0 = &self.x0[ax];
+            let mut t = [x0[0], x0[1], x0[2]];
+            let mut r = [x0[3], x0[4], x0[5]];
+            for (((pk, u), yt), z) in self
+                .pair
+                .iter()
+                .zip(self.u[ax].iter_mut())
+                .zip(self.yt[ax].iter_mut())
                 .zip(&self.z[ax])
-                .zip(&self.rho)
             {
-                for r in 0..ROWS {
-                    l[r] += rho[r] * (yt[r] - z[r]);
+                let (jt, jr) = (pk[0][ax], pk[1][ax]);
+                t = chain_step(a, b, t, jt);
+                r = chain_step(a, b, r, jr);
+                u[0] = alpha * jt + beta * u[0];
+                u[1] = alpha * jr + beta * u[1];
+                for i in TILT_ROWS {
+                    yt[i] = alpha * dot3(&p.rows[i].c, &r) + beta * z[i];
+                }
+                for i in TRANSLATION_ROWS {
+                    yt[i] = alpha * dot3(&p.rows[i].c, &t) + beta * z[i];
                 }
             }
         }
+        self.project();
         true
     }
 
-    /// `z = prox_{g/ρ}(ỹ + λ/ρ)` for every row of both axes.
+    /// `z = prox_{g/ρ}(ỹ + λ/ρ)` for every row of both axes, then `λ ← λ + ρ(ỹ − z)` and the
+    /// next row weights `w = ρ(z − b) − λ`.
     fn project(&mut self) {
         let prox = Prox {
             p: &self.p,
@@ -407,7 +403,24 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             soft: self.settings.soft_tilt_rate,
             washout: self.washout,
         };
-        prox.apply(&mut self.z, &self.yt, &self.lam);
+        prox.apply(&mut self.z, &self.yt, &mut self.lam, &mut self.w, &self.b);
+    }
+
+    /// Recomputes `w = ρ(z − b) − λ` (after a warm start or a change of ρ).
+    fn refresh_w(&mut self) {
+        for ax in 0..AXES {
+            for ((((w, z), b), l), rho) in self.w[ax]
+                .iter_mut()
+                .zip(&self.z[ax])
+                .zip(&self.b[ax])
+                .zip(&self.lam[ax])
+                .zip(&self.rho)
+            {
+                for r in 0..ROWS {
+                    w[r] = rho[r] * (z[r] - b[r]) - l[r];
+                }
+            }
+        }
     }
 
     fn residuals(&mut self) -> Residuals<T> {
@@ -495,6 +508,7 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         if best != self.level && cur_ratio > T::of(5.0) {
             self.level = best;
             self.set_rho();
+            self.refresh_w();
         }
     }
 
@@ -609,8 +623,17 @@ struct Prox<'a, T, const N: usize> {
 }
 
 impl<T: Real, const N: usize> Prox<'_, T, N> {
-    fn apply(&self, z: &mut RowValues<T, N>, yt: &RowValues<T, N>, lam: &RowValues<T, N>) {
-        let p = &self.p;
+    /// The proximal step, stage by stage over both axes (the disc couples them), fused with
+    /// the dual update and the next row weights.
+    fn apply(
+        &self,
+        z: &mut RowValues<T, N>,
+        yt: &RowValues<T, N>,
+        lam: &mut RowValues<T, N>,
+        w: &mut RowValues<T, N>,
+        b_free: &RowValues<T, N>,
+    ) {
+        let p = self.p;
         let w_delta = p.stage_scale * p.w_delta;
         let b = |r: Row| p.rows[r as usize].bound;
         let (b_omega, b_theta, b_tbrk, b_v, b_a, b_s) = (
@@ -622,21 +645,25 @@ impl<T: Real, const N: usize> Prox<'_, T, N> {
             b(Row::S),
         );
         let radius = b(Row::SBrk);
-        let (io, it, is) = (Row::Omega as usize, Row::Theta as usize, Row::S as usize);
-        for ax in 0..AXES {
-            let (w_s, w_t) = self.washout[ax];
-            for ((((zk, yk), lk), rho), inv) in z[ax]
-                .iter_mut()
-                .zip(&yt[ax])
-                .zip(&lam[ax])
-                .zip(self.rho)
-                .zip(self.rho_inv)
-            {
+        let (io, it, is, id) = (
+            Row::Omega as usize,
+            Row::Theta as usize,
+            Row::S as usize,
+            Row::SBrk as usize,
+        );
+        for k in 0..N {
+            let rho = &self.rho[k];
+            let inv = &self.rho_inv[k];
+            let ko = rho[io] / (rho[io] + w_delta);
+            let mut disc = [T::ZERO; AXES];
+            for ax in 0..AXES {
+                let (w_s, w_t) = self.washout[ax];
                 let (kt, ks) = (rho[it] / (rho[it] + w_t), rho[is] / (rho[is] + w_s));
-                let ko = rho[io] / (rho[io] + w_delta);
+                let (yk, lk) = (&yt[ax][k], &lam[ax][k]);
                 let v: [T; ROWS] = core::array::from_fn(|r| yk[r] + lk[r] * inv[r]);
-                let vo = v[Row::Omega as usize];
-                zk[Row::Omega as usize] = if self.soft {
+                let zk = &mut z[ax][k];
+                let vo = v[io];
+                zk[io] = if self.soft {
                     // Penalty w_δ·max(0, |ω| − ω_th)²: shrink the excess only.
                     let excess = vo.abs() - b_omega;
                     if excess <= T::ZERO {
@@ -650,24 +677,30 @@ impl<T: Real, const N: usize> Prox<'_, T, N> {
                     vo.clamp_to(-b_omega, b_omega)
                 };
                 // Washout: ½w·y² plus the box, minimised with ½ρ(y − v)²: shrink, then clamp.
-                zk[Row::Theta as usize] = (kt * v[Row::Theta as usize]).clamp_to(-b_theta, b_theta);
+                zk[it] = (kt * v[it]).clamp_to(-b_theta, b_theta);
                 zk[Row::ThetaBrk as usize] = v[Row::ThetaBrk as usize].clamp_to(-b_tbrk, b_tbrk);
                 zk[Row::V as usize] = v[Row::V as usize].clamp_to(-b_v, b_v);
                 zk[Row::A as usize] = v[Row::A as usize].clamp_to(-b_a, b_a);
-                zk[Row::S as usize] = (ks * v[Row::S as usize]).clamp_to(-b_s, b_s);
-                zk[Row::SBrk as usize] = v[Row::SBrk as usize];
+                zk[is] = (ks * v[is]).clamp_to(-b_s, b_s);
+                disc[ax] = v[id];
             }
-        }
-        // Braking disc over both axes: the exact Euclidean projection at every stage (both
-        // rows carry the same ρ, so it is the exact proximal step).
-        let r = Row::SBrk as usize;
-        let (z0, z1) = z.split_at_mut(1);
-        for (a, b) in z0[0].iter_mut().zip(z1[0].iter_mut()) {
-            let norm = (a[r] * a[r] + b[r] * b[r]).sqrt();
-            if norm > radius {
-                let k = radius / norm;
-                a[r] *= k;
-                b[r] *= k;
+            // Braking disc over both axes: the exact Euclidean projection (both rows carry
+            // the same ρ, so it is the exact proximal step).
+            let norm = (disc[0] * disc[0] + disc[1] * disc[1]).sqrt();
+            let scale = if norm > radius { radius / norm } else { T::ONE };
+            for ax in 0..AXES {
+                z[ax][k][id] = disc[ax] * scale;
+                let (zk, yk, lk, wk, bk) = (
+                    &z[ax][k],
+                    &yt[ax][k],
+                    &mut lam[ax][k],
+                    &mut w[ax][k],
+                    &b_free[ax][k],
+                );
+                for r in 0..ROWS {
+                    lk[r] += rho[r] * (yk[r] - zk[r]);
+                    wk[r] = rho[r] * (zk[r] - bk[r]) - lk[r];
+                }
             }
         }
     }

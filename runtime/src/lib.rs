@@ -17,6 +17,7 @@ extern crate std;
 
 pub mod admm;
 pub mod cholesky;
+pub mod demo;
 pub mod model;
 pub mod predict;
 pub mod problem;

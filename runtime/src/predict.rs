@@ -8,9 +8,9 @@
 use crate::problem::{Problem, NU, NX, ROWS};
 use crate::real::Real;
 
-/// Applies the chain's `A` and `B`: `x⁺ = A x + B u`.
+/// Applies the chain's `A` and `B`: `x⁺ = A x + B u` (A upper triangular).
 #[inline]
-fn chain_step<T: Real>(a: &[[T; 3]; 3], b: &[T; 3], x: [T; 3], u: T) -> [T; 3] {
+pub fn chain_step<T: Real>(a: &[[T; 3]; 3], b: &[T; 3], x: [T; 3], u: T) -> [T; 3] {
     [
         a[0][0] * x[0] + a[0][1] * x[1] + a[0][2] * x[2] + b[0] * u,
         a[1][1] * x[1] + a[1][2] * x[2] + b[1] * u,
@@ -96,8 +96,9 @@ pub const TILT_ROWS: core::ops::Range<usize> = 0..3;
 /// Rows of the translation chain (`[s, v, a]`).
 pub const TRANSLATION_ROWS: core::ops::Range<usize> = 3..ROWS;
 
+/// `c·x` for three-vectors.
 #[inline]
-fn dot3<T: Real>(c: &[T; 3], x: &[T; 3]) -> T {
+pub fn dot3<T: Real>(c: &[T; 3], x: &[T; 3]) -> T {
     c[0] * x[0] + c[1] * x[1] + c[2] * x[2]
 }
 
