@@ -27,6 +27,9 @@ fi
 export CMAKE_POLICY_VERSION_MINIMUM=3.5
 
 cargo fmt --all -- --check
+(cd firmware && cargo fmt -- --check)
+# tests/firmware.rs runs scripts/firmware.sh, which installs the thumbv7em-none-eabihf target,
+# qemu-system-arm and binutils-arm-none-eabi when they are missing.
 # Release profile: the closed-loop tests solve tens of thousands of QPs.
 cargo test --release --workspace --all-targets
 cargo test --release --workspace --doc

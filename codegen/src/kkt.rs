@@ -247,3 +247,70 @@ impl ProblemData {
         }
     }
 }
+
+/// [`ProblemData`] rounded to `f32` (what the emitter writes for a single-precision target),
+/// for host runs of the f32 solver.
+#[derive(Clone, Debug)]
+pub struct ProblemDataF32 {
+    base: Problem<'static, f32>,
+    rho_levels: Vec<f32>,
+    rho_scale: Vec<[f32; ROWS]>,
+    factors: Vec<f32>,
+}
+
+impl ProblemData {
+    /// The data rounded to nearest `f32`.
+    pub fn to_f32(&self) -> ProblemDataF32 {
+        let p = self.problem();
+        let c = |x: f64| x as f32;
+        let base = Problem::<'static, f32> {
+            n: p.n,
+            dt: c(p.dt),
+            chain_a: p.chain_a.map(|r| r.map(c)),
+            chain_b: p.chain_b.map(c),
+            rows: p.rows.map(|r| RowSpec {
+                chain: r.chain,
+                c: r.c.map(c),
+                bound: c(r.bound),
+            }),
+            outputs: p.outputs.map(|o| OutputSpec {
+                c: o.c.map(c),
+                weight: c(o.weight),
+                target: o.target,
+            }),
+            input_weight: p.input_weight.map(c),
+            washout: WashoutSpec {
+                k1: c(p.washout.k1),
+                k2: c(p.washout.k2),
+                k3: c(p.washout.k3),
+                delta: c(p.washout.delta),
+                s_0: c(p.washout.s_0),
+                theta_0: c(p.washout.theta_0),
+            },
+            stage_scale: c(p.stage_scale),
+            w_delta: c(p.w_delta),
+            sigma: c(p.sigma),
+            rho_levels: &[],
+            rho_scale: &[],
+            factors: &[],
+        };
+        ProblemDataF32 {
+            base,
+            rho_levels: self.rho_levels.iter().map(|&x| c(x)).collect(),
+            rho_scale: self.rho_scale.iter().map(|r| r.map(c)).collect(),
+            factors: self.factors.iter().map(|&x| c(x)).collect(),
+        }
+    }
+}
+
+impl ProblemDataF32 {
+    /// The runtime's view of the f32 data.
+    pub fn problem(&self) -> Problem<'_, f32> {
+        Problem {
+            rho_levels: &self.rho_levels,
+            rho_scale: &self.rho_scale,
+            factors: &self.factors,
+            ..self.base
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! The generated solver on an emulated Cortex-M4F against the host.
+//!
+//! `scripts/firmware.sh` builds `firmware/` for thumbv7em-none-eabihf with the f32 solvers
+//! generated from mca.toml (N = 25, 40), runs it on `qemu-system-arm -machine mps2-an386` and
+//! records what it printed. This test runs that script, replays the same loop
+//! ([`mca_runtime::demo`]) on the host in f32 with the same data, and compares every step;
+//! then it compares f32 with f64 on the host, and reports sizes and work per step.
+//!
+//! Tolerances: the device and the host execute the same IEEE-754 single-precision operations
+//! (Rust does not contract to FMA, `sqrtf` is correctly rounded on both), so the commands must
+//! agree to 1e-5 of the largest command magnitude (in practice they are bit-identical).
+
+use mca_codegen::kkt::{KktSettings, ProblemData};
+use mca_codegen::{Algorithm, Formulation, Tuning};
+use mca_runtime::admm::{Admm, References, Settings};
+use mca_runtime::demo::{self, DemoConfig};
+use std::process::Command;
+
+#[derive(Debug, Clone, PartialEq)]
+struct Line {
+    n: usize,
+    index: usize,
+    command: [f64; 4],
+    status: String,
+    iterations: u32,
+    ticks: u64,
+}
+
+fn parse(text: &str) -> (Vec<Line>, f64, Vec<(usize, usize)>) {
+    let mut lines = Vec::new();
+    let mut per_tick = f64::NAN;
+    let mut sizes = Vec::new();
+    for l in text.lines() {
+        let f: Vec<&str> = l.split_whitespace().collect();
+        match f.first() {
+            Some(&"step") => {
+                let num = |i: usize| f[i].parse::<f64>().unwrap();
+                lines.push(Line {
+                    n: f[1].trim_start_matches("N=").parse().unwrap(),
+                    index: f[2].parse().unwrap(),
+                    command: [num(3), num(4), num(5), num(6)],
+                    status: f[7].to_string(),
+                    iterations: f[8].parse().unwrap(),
+                    ticks: f[9].parse().unwrap(),
+                });
+            }
+            Some(&"calibration") => {
+                let ins: f64 = f[2].parse().unwrap();
+                let ticks: f64 = f[4].parse().unwrap();
+                per_tick = ins / ticks;
+            }
+            Some(&"solver") => {
+                sizes.push((
+                    f[1].trim_start_matches("N=").parse().unwrap(),
+                    f[3].parse().unwrap(),
+                ));
+            }
+            _ => {}
+        }
+    }
+    (lines, per_tick, sizes)
+}
+
+fn cfg<T: mca_runtime::Real>() -> DemoConfig<T> {
+    DemoConfig {
+        scale: T::ONE,
+        cutoff_hz: T::of(0.5),
+        t0: T::of(4.5),
+        steps: 300,
+    }
+}
+
+/// The host's run of the firmware's loop: commands and the specific-force error per step.
+fn host_f32<const N: usize>(data: &ProblemData) -> Vec<([f64; 4], f64)> {
+    let d32 = data.to_f32();
+    let mut solver = Box::new(Admm::<f32, N>::new(d32.problem(), Settings::default()).unwrap());
+    let mut refs = Box::new(References::<f32, N>::default());
+    let mut out = Vec::new();
+    demo::run(&mut solver, &mut refs, &cfg(), data.dt as f32, |s| {
+        let c = s.output.command;
+        let e = (0..2)
+            .map(|a| (s.f[a] - s.f_ref[a]) as f64)
+            .map(|e| e * e)
+            .sum::<f64>();
+        out.push(([c[0][0], c[0][1], c[1][0], c[1][1]].map(|v| v as f64), e));
+    });
+    out
+}
+
+fn host_f64<const N: usize>(data: &ProblemData) -> Vec<([f64; 4], f64)> {
+    let mut solver = Box::new(Admm::<f64, N>::new(data.problem(), Settings::default()).unwrap());
+    let mut refs = Box::new(References::<f64, N>::default());
+    let mut out = Vec::new();
+    demo::run(&mut solver, &mut refs, &cfg(), data.dt, |s| {
+        let c = s.output.command;
+        let e = (0..2)
+            .map(|a| s.f[a] - s.f_ref[a])
+            .map(|e| e * e)
+            .sum::<f64>();
+        out.push(([c[0][0], c[0][1], c[1][0], c[1][1]], e));
+    });
+    out
+}
+
+fn rmse(run: &[([f64; 4], f64)]) -> f64 {
+    (run.iter().map(|r| r.1).sum::<f64>() / (2.0 * run.len() as f64)).sqrt()
+}
+
+#[test]
+fn firmware_on_qemu_matches_the_host_f32_run() {
+    let status = Command::new("bash")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/firmware.sh"))
+        .status()
+        .expect("bash runs scripts/firmware.sh");
+    assert!(status.success(), "scripts/firmware.sh failed");
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/target/firmware");
+    let text = std::fs::read_to_string(format!("{dir}/output.txt")).unwrap();
+    let (lines, per_tick, sizes) = parse(&text);
+    assert!(
+        (per_tick - 40.0).abs() < 1.0,
+        "calibration: {per_tick} instructions per tick"
+    );
+
+    let tuning = Tuning::from_file(std::path::Path::new("mca.toml")).unwrap();
+    let data = |n| {
+        let form = Formulation::new(&tuning, Algorithm::FrequencySplitting, n);
+        ProblemData::build(&form, &KktSettings::default()).unwrap()
+    };
+    let (d25, d40) = (data(25), data(40));
+    let runs = [
+        (25, host_f32::<25>(&d25), host_f64::<25>(&d25)),
+        (40, host_f32::<40>(&d40), host_f64::<40>(&d40)),
+    ];
+    let size = std::fs::read_to_string(format!("{dir}/size.txt")).unwrap();
+    println!("{size}");
+    println!("| N | solver RAM (B) | iterations median / max | instructions per step median / max | f32 vs f64 RMSE |");
+    println!("| --- | --- | --- | --- | --- |");
+    for (n, f32_run, f64_run) in &runs {
+        let device: Vec<&Line> = lines.iter().filter(|l| l.n == *n).collect();
+        assert_eq!(device.len(), f32_run.len(), "N={n}: steps");
+        let scale = f32_run
+            .iter()
+            .flat_map(|r| r.0)
+            .fold(1e-6f64, |m, v| m.max(v.abs()));
+        let mut worst = 0.0f64;
+        for (d, h) in device.iter().zip(f32_run) {
+            assert!(d.status == "solved", "N={n} step {}: {}", d.index, d.status);
+            for (a, b) in d.command.iter().zip(&h.0) {
+                worst = worst.max((a - b).abs());
+            }
+        }
+        assert!(
+            worst <= 1e-5 * scale,
+            "N={n}: device vs host f32 differ by {worst:e}"
+        );
+        // f32 tracks as well as f64 (the issue asks 2 %).
+        let (r32, r64) = (rmse(f32_run), rmse(f64_run));
+        assert!(
+            (r32 - r64).abs() <= 0.02 * r64,
+            "N={n}: f32 {r32} vs f64 {r64}"
+        );
+        let mut ins: Vec<f64> = device.iter().map(|l| l.ticks as f64 * per_tick).collect();
+        ins.sort_by(f64::total_cmp);
+        let mut it: Vec<u32> = device.iter().map(|l| l.iterations).collect();
+        it.sort();
+        let bytes = sizes.iter().find(|s| s.0 == *n).map_or(0, |s| s.1);
+        println!(
+            "| {n} | {bytes} | {} / {} | {:.0} / {:.0} | {r32:.5} vs {r64:.5} (device = host to {worst:.1e}) |",
+            it[it.len() / 2],
+            it[it.len() - 1],
+            ins[ins.len() / 2],
+            ins[ins.len() - 1],
+        );
+    }
+}
