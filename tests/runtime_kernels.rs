@@ -66,48 +66,89 @@ proptest! {
 }
 
 #[test]
-fn factor_solves_the_kkt_matrix() {
-    // L Lᵀ from the generated data reproduces K = P₀ + σI + Aᵀ diag(ρ) A on a vector.
+fn riccati_sweeps_solve_the_kkt_matrix() {
+    // For state costs ℓ_k and input costs s_k, the sweeps give u with
+    // K u = −s − Σ_k (∂x_k/∂u)ᵀ ℓ_k, K = P₀ + σI + Aᵀ diag(ρ) A assembled densely.
+    use mca_codegen::model::Quantity;
     let (form, data) = setup();
     let p = data.problem();
     let dim = 2 * N;
-    let v: Vec<f64> = (0..dim).map(|i| ((i * 7 % 5) as f64 - 2.0) * 0.3).collect();
+    let ell = |ax: usize, k: usize| -> [f64; 6] {
+        core::array::from_fn(|j| ((k * 7 + j * 3 + ax) % 11) as f64 * 0.1 - 0.5)
+    };
+    let s = |ax: usize, k: usize| -> [f64; 2] { [((k + ax) % 3) as f64 * 1e-3, -2e-3] };
+    let states = [
+        Quantity::S,
+        Quantity::V,
+        Quantity::A,
+        Quantity::Theta,
+        Quantity::Omega,
+        Quantity::Alpha,
+    ];
     for level in 0..p.rho_levels.len() {
-        let mut x = v.clone();
-        assert!(mca_runtime::cholesky::solve_in_place(
-            p.factor(level).unwrap(),
-            &mut x
+        let factor = p.factor(level).unwrap();
+        let mut d = [[[0.0; 2]; N]; 2];
+        assert!(mca_runtime::riccati::backward(&p, factor, ell, s, &mut d));
+        let mut both = [vec![0.0; dim], vec![0.0; dim]];
+        assert!(mca_runtime::riccati::forward(
+            &p,
+            factor,
+            &d,
+            |ax, k, uk, _, _| {
+                both[ax][2 * k] = uk[0];
+                both[ax][2 * k + 1] = uk[1];
+            }
         ));
-        // K x with K assembled densely from the formulation.
-        let xv = nalgebra::DVector::from_column_slice(&x);
-        let mut kx = xv.clone() * p.sigma;
-        for o in &p.outputs {
-            let q = match o.target {
-                mca_runtime::problem::Target::F => mca_codegen::model::Quantity::F,
-                mca_runtime::problem::Target::G => mca_codegen::model::Quantity::G,
-                mca_runtime::problem::Target::A => mca_codegen::model::Quantity::A,
-            };
-            let m = &form.map(q).m;
-            kx += m.transpose() * (m * &xv) * o.weight;
-        }
-        for k in 0..N {
-            for i in 0..2 {
-                kx[2 * k + i] += p.input_weight[i] * x[2 * k + i];
+        for (ax, u) in both.iter().enumerate() {
+            let xv = nalgebra::DVector::from_column_slice(u);
+            let mut kx = xv.clone() * p.sigma;
+            for o in &p.outputs {
+                let q = match o.target {
+                    mca_runtime::problem::Target::F => Quantity::F,
+                    mca_runtime::problem::Target::G => Quantity::G,
+                    mca_runtime::problem::Target::A => Quantity::A,
+                };
+                let m = &form.map(q).m;
+                kx += m.transpose() * (m * &xv) * o.weight;
             }
-        }
-        for (r, q) in ROW_QUANTITIES.iter().enumerate() {
-            let m = &form.map(*q).m;
-            let mut y = m * &xv;
             for k in 0..N {
-                y[k] *= p.rho_levels[level] * p.rho_scale[k][r];
+                for i in 0..2 {
+                    kx[2 * k + i] += p.input_weight[i] * u[2 * k + i];
+                }
             }
-            kx += m.transpose() * y;
-        }
-        for i in 0..dim {
-            assert!(
-                (kx[i] - v[i]).abs() <= 1e-8 * (1.0 + v[i].abs()),
-                "level {level} i {i}"
-            );
+            for (r, q) in ROW_QUANTITIES.iter().enumerate() {
+                let m = &form.map(*q).m;
+                let mut y = m * &xv;
+                for k in 0..N {
+                    y[k] *= p.rho_levels[level] * p.rho_scale[k][r];
+                }
+                kx += m.transpose() * y;
+            }
+            let mut rhs = nalgebra::DVector::<f64>::zeros(dim);
+            for k in 0..N {
+                let sk = s(ax, k);
+                rhs[2 * k] -= sk[0];
+                rhs[2 * k + 1] -= sk[1];
+            }
+            for (j, q) in states.iter().enumerate() {
+                let map = mca_codegen::condense::PredictionMap::new(
+                    &q.functional(&form.tuning),
+                    N,
+                    form.tuning.dt,
+                );
+                let m = &map.m;
+                let l = nalgebra::DVector::from_iterator(N, (0..N).map(|k| ell(ax, k)[j]));
+                rhs -= m.transpose() * l;
+            }
+            let scale = rhs.amax();
+            for i in 0..dim {
+                assert!(
+                    (kx[i] - rhs[i]).abs() <= 1e-9 * scale,
+                    "level {level} axis {ax} i {i}: {} vs {}",
+                    kx[i],
+                    rhs[i]
+                );
+            }
         }
     }
 }

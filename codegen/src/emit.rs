@@ -228,7 +228,7 @@ fn module(
     } else {
         let v = floats(&d.factors, "factors")?;
         let items = quote! {
-            /// Packed Cholesky factors of K, one per ρ level.
+            /// Riccati factorization of K per ρ level: per stage the gain K_k (2×6) and H_k⁻¹ (2×2).
             pub static FACTORS: [#ty; #n_factors] = [#(#v),*];
         };
         (items, quote!(&FACTORS), None)

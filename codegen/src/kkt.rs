@@ -5,12 +5,15 @@
 //! P₀ holds the output-tracking and input-weight terms, which are fixed for a tuning,
 //! algorithm and horizon; the washout quadratic and the soft tilt-rate penalty act on rows of A
 //! and move into ADMM's proximal step. So `K = P₀ + σI + Aᵀ diag(ρ) A` is fixed per ρ level and
-//! factored here once, by Cholesky. Both axes have the same P₀ and A, hence one K per level.
+//! factored here once. K is the Hessian of an LQ problem over the horizon, so its factorization
+//! is a Riccati recursion: per stage a gain and a 2×2 inverse, O(N) numbers, and a solve is
+//! one backward and one forward sweep. Both axes have the same P₀ and A, hence one
+//! factorization per level.
 
 use crate::model::{Quantity, NU, NX};
 use crate::problem::{Algorithm, Formulation};
 use mca_runtime::problem::{
-    ChainId, OutputSpec, Problem, RowSpec, Target, WashoutSpec, OUTPUTS, ROWS,
+    ChainId, OutputSpec, Problem, RowSpec, Target, WashoutSpec, OUTPUTS, RICCATI_STAGE, ROWS,
 };
 use mca_runtime::{Chain, GRAVITY};
 use nalgebra::DMatrix;
@@ -77,7 +80,7 @@ pub struct ProblemData {
     pub rho_levels: Vec<f64>,
     /// Relative ρ per stage and row.
     pub rho_scale: Vec<[f64; ROWS]>,
-    /// Packed Cholesky factors, one per level.
+    /// Riccati factorization per level: per stage `K_k` (2×6, row major) then `H_k⁻¹` (2×2).
     pub factors: Vec<f64>,
 }
 
@@ -161,10 +164,6 @@ impl ProblemData {
             }
         }
         let sigma = settings.sigma_rel * p0.trace() / dim as f64;
-        let mut p_reg = p0.clone();
-        for d in 0..dim {
-            p_reg[(d, d)] += sigma;
-        }
         // Rows are measured against their limits: ρ scale 1/bound² (every stage alike),
         // centred on ρ̄ = tr P₀ / tr(Aᵀ D A), which balances the two parts of K.
         let rho_scale = vec![rows.map(|r| r.bound.powf(-settings.rho_bound_power)); n];
@@ -178,15 +177,69 @@ impl ProblemData {
         let rho_levels: Vec<f64> = (0..settings.levels.max(1))
             .map(|i| rho_mid * settings.level_ratio.powf(i as f64 - half))
             .collect();
-        let mut factors = Vec::with_capacity(rho_levels.len() * dim * (dim + 1) / 2);
+        // K is the Hessian of an LQ problem (states from x₀ = 0, stage cost Q_k on x_k, R on
+        // u_k), so its factorization is the Riccati recursion: per stage the gain K_k and
+        // H_k⁻¹ = (R + BᵀP_{k+1}B)⁻¹. O(N) values instead of (2N)²/2, solves in O(N).
+        let chain = Chain::new(t.dt);
+        let mut a6 = nalgebra::SMatrix::<f64, NX, NX>::zeros();
+        let mut b6 = nalgebra::SMatrix::<f64, NX, NU>::zeros();
+        for c in 0..2 {
+            for i in 0..3 {
+                for j in 0..3 {
+                    a6[(3 * c + i, 3 * c + j)] = chain.a[i][j];
+                }
+                b6[(3 * c + i, c)] = chain.b[i];
+            }
+        }
+        let r_mat = nalgebra::SMatrix::<f64, NU, NU>::from_diagonal(&nalgebra::Vector2::new(
+            input_weight[0] + sigma,
+            input_weight[1] + sigma,
+        ));
+        let mut q_out = nalgebra::SMatrix::<f64, NX, NX>::zeros();
+        for o in &outputs {
+            let c = nalgebra::SVector::<f64, NX>::from_column_slice(&o.c);
+            q_out += c * c.transpose() * o.weight;
+        }
+        let mut factors = Vec::with_capacity(rho_levels.len() * n * RICCATI_STAGE);
         for (li, &rho) in rho_levels.iter().enumerate() {
-            let k = &p_reg + &ata * rho;
-            let l = k.cholesky().ok_or(KktError::NotPositiveDefinite(li))?.l();
-            for j in 0..dim {
-                for i in j..dim {
-                    factors.push(l[(i, j)]);
+            // Q of the state x_k (k = 1..N), whose rows sit at index k − 1.
+            let q_of = |k: usize| {
+                let mut q = q_out;
+                for (r, spec) in rows.iter().enumerate() {
+                    let mut c = nalgebra::SVector::<f64, NX>::zeros();
+                    let o = 3 * spec.chain.index();
+                    for i in 0..3 {
+                        c[o + i] = spec.c[i];
+                    }
+                    q += c * c.transpose() * (rho * rho_scale[k - 1][r]);
+                }
+                q
+            };
+            let mut stages = vec![[0.0; RICCATI_STAGE]; n];
+            let mut pm = q_of(n);
+            for k in (0..n).rev() {
+                let h = r_mat + b6.transpose() * pm * b6;
+                let h_inv = h
+                    .try_inverse()
+                    .filter(|_| h[(0, 0)] > 0.0 && h.determinant() > 0.0)
+                    .ok_or(KktError::NotPositiveDefinite(li))?;
+                let gain = -(h_inv * b6.transpose() * pm * a6);
+                let st = &mut stages[k];
+                for i in 0..NU {
+                    for j in 0..NX {
+                        st[i * NX + j] = gain[(i, j)];
+                    }
+                }
+                st[2 * NX] = h_inv[(0, 0)];
+                st[2 * NX + 1] = h_inv[(0, 1)];
+                st[2 * NX + 2] = h_inv[(1, 0)];
+                st[2 * NX + 3] = h_inv[(1, 1)];
+                if k >= 1 {
+                    let next = q_of(k) + a6.transpose() * pm * (a6 + b6 * gain);
+                    pm = (next + next.transpose()) * 0.5;
                 }
             }
+            factors.extend(stages.into_iter().flatten());
         }
         let wo = &t.washout;
         let data = Self {

@@ -4,16 +4,20 @@
 //!
 //! ```text
 //! ũ      = K⁻¹ (σ u − q + Aᵀ(ρ∘(z − b) − λ))        K = P₀ + σI + Aᵀ diag(ρ) A, factored offline
-//! ỹ      = A ũ + b                                    forward simulation
+//! ỹ      = A ũ + b                                    (comes out of the same sweep)
 //! u      ← α ũ + (1 − α) u                            over-relaxation
 //! z      ← prox_{g/ρ}(α ỹ + (1 − α) z + λ/ρ)          per row, closed form
 //! λ      ← λ + ρ∘(α ỹ + (1 − α) z_old − z)
 //! ```
 //!
+//! K is the Hessian of an LQ problem over the horizon, so `K⁻¹·` is a backward and a forward
+//! Riccati sweep with gains the generator computed ([`crate::riccati`]), O(N) per iteration,
+//! and the forward sweep produces the predicted states, hence `A ũ + b`, at no extra cost.
+//!
 //! What changes every step stays out of K, so nothing is factored online:
 //!
-//! - the references and the measured state enter q and b only (an adjoint sweep and a
-//!   simulation, O(N));
+//! - the references and the measured state enter q and b only (a simulation and an adjoint
+//!   sweep, O(N), once per step);
 //! - the **adaptive washout** weights w_s, w_θ multiply s² and θ², which are rows of A. Their
 //!   quadratic lives in the row functions g, whose proximal step is still closed form
 //!   (`y = clamp(ρv / (ρ + w))`), so K, which holds P₀ without them, never changes;
@@ -23,15 +27,14 @@
 //!   stage (both rows carry the same ρ), so the solver handles the true cone, not a polygon.
 //!
 //! ρ adapts between the precomputed levels by OSQP's residual-balancing rule; switching a
-//! level switches the factor, never refactors. Warm start: the previous step's inputs, row
-//! values and duals shifted by one stage.
+//! level switches the factorization, never refactors. Warm start: the previous step's inputs,
+//! row values and duals shifted by one stage. Termination: primal residual (in the rows' own
+//! units) and dual residual against [`Settings`], checked every `check_every` iterations.
 
-use crate::cholesky;
-use crate::predict::{
-    adjoint, adjoint_rows, chain_step, dot3, rows_of, simulate, TILT_ROWS, TRANSLATION_ROWS,
-};
+use crate::predict::{adjoint, adjoint_rows, dot3, rows_of, simulate, TILT_ROWS, TRANSLATION_ROWS};
 use crate::problem::{Problem, ProblemError, Row, Target, AXES, NU, NX, ROWS};
 use crate::real::Real;
+use crate::riccati;
 use crate::status::StepStatus;
 
 /// Solver settings, with documented defaults ([`Settings::default`]).
@@ -125,8 +128,10 @@ pub struct Admm<'a, T, const N: usize> {
     w: RowValues<T, N>,
     q: Inputs<T, N>,
     b: RowValues<T, N>,
-    /// Both axes' right-hand sides interleaved for the shared factor.
-    pair: [[[T; AXES]; NU]; N],
+    /// Feed-forward terms of the Riccati backward sweep.
+    d: Inputs<T, N>,
+    /// Tracking residual gradient of the free response per state, `Σ_o W_o c_o (c_o·x_k − r_k)`.
+    h: [[[T; NX]; N]; AXES],
     yt: RowValues<T, N>,
     states: [[T; NX]; N],
     rows: [[T; ROWS]; N],
@@ -160,7 +165,8 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             w: z3,
             q: u3,
             b: z3,
-            pair: [[[T::ZERO; AXES]; NU]; N],
+            d: u3,
+            h: [[[T::ZERO; NX]; N]; AXES],
             yt: z3,
             states: [[T::ZERO; NX]; N],
             rows: [[T::ZERO; ROWS]; N],
@@ -291,20 +297,18 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
                 Target::A => refs.a[ax][k],
                 Target::G => refs.g[ax][k],
             };
-            adjoint(
-                p,
-                |k| {
-                    let mut g = [T::ZERO; NX];
-                    for o in &p.outputs {
-                        let e = dot6(&o.c, &states[k]) - reference(o.target, k);
-                        for (gi, ci) in g.iter_mut().zip(&o.c) {
-                            *gi += o.weight * e * *ci;
-                        }
+            for (k, hk) in self.h[ax].iter_mut().enumerate() {
+                let mut g = [T::ZERO; NX];
+                for o in &p.outputs {
+                    let e = dot6(&o.c, &states[k]) - reference(o.target, k);
+                    for (gi, ci) in g.iter_mut().zip(&o.c) {
+                        *gi += o.weight * e * *ci;
                     }
-                    g
-                },
-                &mut self.q[ax],
-            );
+                }
+                *hk = g;
+            }
+            let h = &self.h[ax];
+            adjoint(p, |k| h[k], &mut self.q[ax]);
         }
     }
 
@@ -333,11 +337,14 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         }
     }
 
-    /// One ADMM iteration over both axes. False on a factor that cannot be used.
+    /// One ADMM iteration over both axes. False on a factorization that cannot be used.
     ///
-    /// Four passes: the adjoint of the row weights `w = ρ∘(z − b) − λ` into the right-hand
-    /// side, one sweep of the shared factor for both axes, the simulation of ũ fused with the
-    /// over-relaxation, and the proximal step fused with the dual update and the next `w`.
+    /// The x-update `ũ = K⁻¹(σu − q + Aᵀw)`, `w = ρ∘(z − b) − λ`, is the LQ problem whose
+    /// Hessian is K, with the state costs `ℓ_k = h_k − Σ_r c_r w_{r,k}` (h: the tracking
+    /// residual of the free response) and input costs `−σu_k`: a backward sweep of the
+    /// precomputed Riccati gains for the linear terms, and a forward sweep that yields ũ and
+    /// its states, hence `A ũ + b`, at once. The forward sweep also over-relaxes; the proximal
+    /// step then updates z, the duals and the next w in one more pass.
     fn iterate(&mut self) -> bool {
         let p = &self.p;
         let alpha = self.settings.alpha;
@@ -345,49 +352,48 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         let Some(factor) = p.factor(self.level) else {
             return false;
         };
-        for ax in 0..AXES {
-            let w = &self.w[ax];
-            adjoint_rows(p, |k, r| w[k][r], &mut self.grad);
-            for (((pk, u), q), g) in self
-                .pair
-                .iter_mut()
-                .zip(&self.u[ax])
-                .zip(&self.q[ax])
-                .zip(&self.grad)
-            {
-                for i in 0..NU {
-                    pk[i][ax] = p.sigma * u[i] - q[i] + g[i];
-                }
+        let sigma = p.sigma;
+        // ℓ of the state x_{k+1} (index k): h − Σ_r c_r w_r.
+        let (h, w, u) = (&self.h, &self.w, &self.u);
+        let ell = |ax: usize, k: usize| -> [T; NX] {
+            let (mut g, w) = (h[ax][k], &w[ax][k]);
+            for i in TILT_ROWS {
+                let c = &p.rows[i].c;
+                g[3] -= c[0] * w[i];
+                g[4] -= c[1] * w[i];
+                g[5] -= c[2] * w[i];
             }
-        }
-        // Both axes share K: one sweep over the factor solves both.
-        if !cholesky::solve_many_in_place(factor, self.pair.as_flattened_mut()) {
+            for i in TRANSLATION_ROWS {
+                let c = &p.rows[i].c;
+                g[0] -= c[0] * w[i];
+                g[1] -= c[1] * w[i];
+                g[2] -= c[2] * w[i];
+            }
+            g
+        };
+        let s = |ax: usize, k: usize| -> [T; NU] {
+            let uk = u[ax][k];
+            [-sigma * uk[0], -sigma * uk[1]]
+        };
+        if !riccati::backward(p, factor, ell, s, &mut self.d) {
             return false;
         }
-        let (a, b) = (&p.chain_a, &p.chain_b);
-        for ax in 0..AXES {
-            let x0 = &self.x0[ax];
-            let mut t = [x0[0], x0[1], x0[2]];
-            let mut r = [x0[3], x0[4], x0[5]];
-            for (((pk, u), yt), z) in self
-                .pair
-                .iter()
-                .zip(self.u[ax].iter_mut())
-                .zip(self.yt[ax].iter_mut())
-                .zip(&self.z[ax])
-            {
-                let (jt, jr) = (pk[0][ax], pk[1][ax]);
-                t = chain_step(a, b, t, jt);
-                r = chain_step(a, b, r, jr);
-                u[0] = alpha * jt + beta * u[0];
-                u[1] = alpha * jr + beta * u[1];
-                for i in TILT_ROWS {
-                    yt[i] = alpha * dot3(&p.rows[i].c, &r) + beta * z[i];
-                }
-                for i in TRANSLATION_ROWS {
-                    yt[i] = alpha * dot3(&p.rows[i].c, &t) + beta * z[i];
-                }
+        // Forward: ũ and its states; relax u and ỹ = A ũ + b on the way.
+        let (u, yt, z, b) = (&mut self.u, &mut self.yt, &self.z, &self.b);
+        let ok = riccati::forward(p, factor, &self.d, |ax, k, ut, t, r| {
+            let uk = &mut u[ax][k];
+            uk[0] = alpha * ut[0] + beta * uk[0];
+            uk[1] = alpha * ut[1] + beta * uk[1];
+            let (y, zk, bk) = (&mut yt[ax][k], &z[ax][k], &b[ax][k]);
+            for i in TILT_ROWS {
+                y[i] = alpha * (dot3(&p.rows[i].c, r) + bk[i]) + beta * zk[i];
             }
+            for i in TRANSLATION_ROWS {
+                y[i] = alpha * (dot3(&p.rows[i].c, t) + bk[i]) + beta * zk[i];
+            }
+        });
+        if !ok {
+            return false;
         }
         self.project();
         true

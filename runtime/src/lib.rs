@@ -16,12 +16,12 @@
 extern crate std;
 
 pub mod admm;
-pub mod cholesky;
 pub mod demo;
 pub mod model;
 pub mod predict;
 pub mod problem;
 pub mod real;
+pub mod riccati;
 pub mod status;
 
 pub use admm::{Admm, References, Settings, StepOutput};

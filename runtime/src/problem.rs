@@ -159,8 +159,9 @@ pub struct Problem<'a, T> {
     /// which measures every row against its limit (so one ρ̄ suits rows of every unit);
     /// the layout allows stage-dependent scaling.
     pub rho_scale: &'a [[T; ROWS]],
-    /// Per level, the Cholesky factor L of `K = P₀ + σI + Aᵀ diag(ρ) A` (2N × 2N, the same
-    /// for both axes), lower triangle packed by columns: column j holds `L[j..2N, j]`.
+    /// Per level, the Riccati factorization of `K = P₀ + σI + Aᵀ diag(ρ) A` (the same for both
+    /// axes): for every stage k = 0..N−1, [`RICCATI_STAGE`] values, the feedback gain
+    /// `K_k` (2×6, row major) then `H_k⁻¹ = (R + BᵀP_{k+1}B)⁻¹` (2×2, row major).
     pub factors: &'a [T],
 }
 
@@ -210,10 +211,8 @@ extern crate std;
 #[cfg(feature = "std")]
 impl std::error::Error for ProblemError {}
 
-/// Number of values of one packed lower-triangular factor of size `dim`.
-pub const fn packed_len(dim: usize) -> usize {
-    dim * (dim + 1) / 2
-}
+/// Values per stage of the Riccati factorization: `K_k` (2×6) and `H_k⁻¹` (2×2).
+pub const RICCATI_STAGE: usize = NU * NX + NU * NU;
 
 impl<T: Real> Problem<'_, T> {
     /// Checks the slices against horizon `n`.
@@ -241,7 +240,7 @@ impl<T: Real> Problem<'_, T> {
         if self.rho_scale.len() != n || !self.rho_scale.iter().flatten().all(|&v| v > T::ZERO) {
             return Err(ProblemError::RhoScale);
         }
-        let expected = self.rho_levels.len() * packed_len(NU * n);
+        let expected = self.rho_levels.len() * n * RICCATI_STAGE;
         if self.factors.len() != expected {
             return Err(ProblemError::FactorLength {
                 expected,
@@ -251,9 +250,9 @@ impl<T: Real> Problem<'_, T> {
         Ok(())
     }
 
-    /// The factor of level `level`, if it exists.
+    /// The factorization of level `level`, if it exists.
     pub fn factor(&self, level: usize) -> Option<&[T]> {
-        let len = packed_len(NU * self.n);
+        let len = self.n * RICCATI_STAGE;
         self.factors.get(level * len..(level + 1) * len)
     }
 }
