@@ -40,6 +40,7 @@ pub trait Real:
     /// True unless NaN or infinite.
     fn is_finite(self) -> bool;
     /// The larger of two values (the other one when `self` is NaN).
+    #[allow(clippy::eq_op)] // `x != x` is the NaN test
     fn max(self, other: Self) -> Self {
         if self > other || other != other {
             self
@@ -48,6 +49,7 @@ pub trait Real:
         }
     }
     /// The smaller of two values (the other one when `self` is NaN).
+    #[allow(clippy::eq_op)] // `x != x` is the NaN test
     fn min(self, other: Self) -> Self {
         if self < other || other != other {
             self
