@@ -7,6 +7,7 @@ use mca_codegen::emit::{self, EmitSettings, ModuleSpec};
 use mca_codegen::kkt::{KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, Tuning};
 
+#[allow(dead_code)] // the module's constants are there to be read
 mod sample {
     include!("../docs/generated/n5_fs.rs");
 }

@@ -3,7 +3,7 @@
 
 use mca_codegen::kkt::{KktSettings, ROW_QUANTITIES};
 use mca_codegen::{Algorithm, Formulation, Tuning};
-use mca_runtime::predict::{adjoint_rows, simulate_rows};
+use mca_runtime::predict::{adjoint_rows, rows_of, simulate};
 use mca_runtime::problem::ROWS;
 use proptest::prelude::*;
 
@@ -29,8 +29,10 @@ proptest! {
         for (k, uk) in inputs.iter_mut().enumerate() {
             *uk = [u[2 * k], u[2 * k + 1]];
         }
+        let mut states = [[0.0; 6]; N];
+        simulate(&p, &x0, &inputs, &mut states);
         let mut rows = [[0.0; ROWS]; N];
-        simulate_rows(&p, &x0, &inputs, &mut rows);
+        rows_of(&p, &states, &mut rows);
         let uv = nalgebra::DVector::from_column_slice(&u);
         let xv = nalgebra::DVector::from_column_slice(&x0);
         for (r, q) in ROW_QUANTITIES.iter().enumerate() {

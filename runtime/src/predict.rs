@@ -49,17 +49,6 @@ pub fn rows_of<T: Real, const N: usize>(
     }
 }
 
-/// Adds `c_r · w_{r,k}` of every row to a state gradient at one stage.
-#[inline]
-pub fn add_row_gradient<T: Real>(p: &Problem<'_, T>, w: &[T; ROWS], g: &mut [T; NX]) {
-    for (spec, &wr) in p.rows.iter().zip(w.iter()) {
-        let o = 3 * spec.chain.index();
-        g[o] += spec.c[0] * wr;
-        g[o + 1] += spec.c[1] * wr;
-        g[o + 2] += spec.c[2] * wr;
-    }
-}
-
 /// The adjoint: for state gradients `g_k = ∂φ/∂x_k` (k = 1..N, given by `grad(k−1)`),
 /// writes `∂φ/∂u_k` for every input. `λ_N = g_N`, `λ_k = Aᵀλ_{k+1} + g_k`,
 /// `∂φ/∂u_{k−1} = Bᵀλ_k`, per chain.
@@ -100,28 +89,6 @@ pub const TRANSLATION_ROWS: core::ops::Range<usize> = 3..ROWS;
 #[inline]
 pub fn dot3<T: Real>(c: &[T; 3], x: &[T; 3]) -> T {
     c[0] * x[0] + c[1] * x[1] + c[2] * x[2]
-}
-
-/// `A·u + b`: the row values of the simulation from `x0` under `u`, written straight into
-/// `rows` (no state storage).
-pub fn simulate_rows<T: Real, const N: usize>(
-    p: &Problem<'_, T>,
-    x0: &[T; NX],
-    u: &[[T; NU]; N],
-    rows: &mut [[T; ROWS]; N],
-) {
-    let mut t = [x0[0], x0[1], x0[2]];
-    let mut r = [x0[3], x0[4], x0[5]];
-    for (uk, yk) in u.iter().zip(rows.iter_mut()) {
-        t = chain_step(&p.chain_a, &p.chain_b, t, uk[0]);
-        r = chain_step(&p.chain_a, &p.chain_b, r, uk[1]);
-        for i in TILT_ROWS {
-            yk[i] = dot3(&p.rows[i].c, &r);
-        }
-        for i in TRANSLATION_ROWS {
-            yk[i] = dot3(&p.rows[i].c, &t);
-        }
-    }
 }
 
 /// `Aᵀ·w` for row weights `w`, plus the state gradient `extra(k)` (zero if not needed).
