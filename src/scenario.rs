@@ -5,7 +5,8 @@
 //!   0.6 m/s², both axes, 40 s (two periods of the 20 s pattern); default k = 0.3.
 //! - `slalom`: a synthetic stand-in for the paper's recorded slalom (not public), 50 s,
 //!   default k = 0.2; its formula is [`slalom`]'s documentation and the README's.
-//! - any other argument is a drive file path (CSV contract, [`crate::drive`]).
+//! - any other argument is a drive: a CSV file (the contract of [`crate::drive`]), a CarSim
+//!   text export or a KITTI raw drive folder.
 
 use crate::drive::{self, DriveError};
 use std::f64::consts::PI;
@@ -51,7 +52,7 @@ pub const BUILTIN: [&str; 3] = ["step", "multisine", "slalom"];
 pub enum ScenarioError {
     /// Neither a built-in name nor a file.
     #[error(
-        "unknown scenario `{0}`: expected step, multisine, slalom or the path of a .csv drive file"
+        "unknown scenario `{0}`: expected step, multisine, slalom, or the path of a drive (CSV file, CarSim export or KITTI folder)"
     )]
     Unknown(String),
     /// The drive file is malformed.
@@ -69,7 +70,7 @@ pub fn load(spec: &str, dt: f64) -> Result<Drive, ScenarioError> {
     if !looks_like_file {
         return Err(ScenarioError::Unknown(spec.into()));
     }
-    let samples = drive::read(path)?;
+    let samples = drive::read_any(path)?;
     let (t0, a_long, a_lat) = samples.resample(dt);
     Ok(Drive {
         name: spec.into(),

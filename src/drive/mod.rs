@@ -3,6 +3,12 @@
 //! Header required, columns `t,a_long,a_lat` (s, m/s², m/s²) in any order, extra columns
 //! ignored, `t` strictly increasing. Any sample rate is accepted and resampled (linear
 //! interpolation) to the MPC's sample time.
+//!
+//! Recorded drives in two other formats are read as well: KITTI raw OXTS folders
+//! ([`kitti`]) and CarSim text exports ([`carsim`]); [`read_any`] tells them apart.
+
+pub mod carsim;
+pub mod kitti;
 
 use std::path::{Path, PathBuf};
 
@@ -72,7 +78,27 @@ pub struct DriveSamples {
     pub a_lat: Vec<f64>,
 }
 
-/// Reads a drive file.
+/// Reads a drive in any supported format: a folder is a KITTI drive, a file whose header
+/// names CarSim's `Time`, `Ax` and `Ay` is a CarSim export, anything else the CSV contract.
+pub fn read_any(path: &Path) -> Result<DriveSamples, DriveError> {
+    if path.is_dir() {
+        return kitti::read(path);
+    }
+    let text = std::fs::read(path).map_err(|source| DriveError::Io {
+        path: path.into(),
+        source,
+    })?;
+    let first = text
+        .split(|&b| b == b'\n')
+        .find(|l| !l.iter().all(u8::is_ascii_whitespace))
+        .unwrap_or(&[]);
+    if carsim::is_header(&String::from_utf8_lossy(first)) {
+        return carsim::read(path);
+    }
+    parse(&text, path)
+}
+
+/// Reads a drive file (the CSV contract).
 pub fn read(path: &Path) -> Result<DriveSamples, DriveError> {
     let text = std::fs::read(path).map_err(|source| DriveError::Io {
         path: path.into(),
