@@ -22,6 +22,7 @@ pub mod scenario;
 pub mod simulate;
 pub mod split;
 pub mod trace;
+pub mod vestibular;
 
 pub use mca_codegen::{Algorithm, Formulation, Tuning};
 

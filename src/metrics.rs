@@ -98,6 +98,8 @@ pub struct Summary {
     pub slack_steps: usize,
     /// Largest slack δ in any step's solution, °/s.
     pub max_slack_deg_s: f64,
+    /// Perceived motion (vestibular model): perceived specific-force RMSE and false cues.
+    pub perceived: crate::vestibular::Perceived,
     /// Actuator use (emulator plant only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub actuator: Option<crate::emulator::ActuatorUse>,
@@ -266,6 +268,7 @@ pub fn summarize(
             .map(|r| r.max_slack)
             .fold(0.0, f64::max)
             .to_degrees(),
+        perceived: crate::vestibular::perceived(trace, drive.dt),
         actuator,
     }
 }
