@@ -2,6 +2,7 @@
 //! (files, keys, values, names) exits with status 2, other failures with 1.
 
 use clap::{Parser, Subcommand, ValueEnum};
+use mca::preview::Preview;
 use mca::scenario::{self, ScenarioError};
 use mca::simulate::{self, PlantKind, SimConfig, SolverKind};
 use mca::{scale, trace, Algorithm, Tuning};
@@ -81,9 +82,25 @@ struct RunArgs {
     /// Tuning file (default: mca.toml if present, else the paper's tuning).
     #[arg(long)]
     tuning: Option<PathBuf>,
+    /// Cut-off of the frequency split, Hz, or `auto`: the frequency that splits the scaled
+    /// reference's power equally between tilt and translation [default: the tuning's].
+    #[arg(long)]
+    cutoff: Option<String>,
+    /// `known`: the drive is previewed over the horizon (the paper's setting); `none`: causal
+    /// split, references held at their present value, running scale unless --scale is given.
+    #[arg(long, value_enum, default_value = "known")]
+    preview: PreviewArg,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PreviewArg {
+    /// The drive is known in advance.
+    Known,
+    /// Not known: hold prediction, causal filtering, running scale.
+    None,
 }
 
 #[derive(Subcommand)]
@@ -180,6 +197,14 @@ fn config(a: &RunArgs, default_solver: SolverKind) -> Result<(SimConfig, scenari
         }
     }
     let drive = scenario::load(&a.scenario, tuning.dt)?;
+    let preview = match a.preview {
+        PreviewArg::Known => Preview::Known,
+        PreviewArg::None => Preview::None,
+    };
+    let mut tuning = tuning;
+    if let Some(c) = &a.cutoff {
+        tuning.filter.cutoff_hz = cutoff(c, &drive, preview, &tuning)?;
+    }
     let cfg = SimConfig {
         tuning,
         algorithm: match a.algorithm {
@@ -203,8 +228,36 @@ fn config(a: &RunArgs, default_solver: SolverKind) -> Result<(SimConfig, scenari
             SoftArg::On => Some(true),
             SoftArg::Off => Some(false),
         },
+        preview,
     };
     Ok((cfg, drive))
+}
+
+/// The `--cutoff` value: a frequency below Nyquist, or `auto` (equal-power split of the drive).
+fn cutoff(arg: &str, drive: &scenario::Drive, preview: Preview, t: &Tuning) -> Result<f64, Error> {
+    let nyquist = 0.5 / t.dt;
+    if arg == "auto" {
+        if preview == Preview::None {
+            return Err(Error::Usage(
+                "--cutoff auto needs the whole drive's spectrum, which --preview none does not know; give a frequency in Hz"
+                    .into(),
+            ));
+        }
+        return mca::spectrum::drive_cutoff(drive)
+            .filter(|f| *f < nyquist)
+            .ok_or_else(|| {
+                Error::Usage(format!(
+                    "--cutoff auto: the drive `{}` has no power to split",
+                    drive.name
+                ))
+            });
+    }
+    match arg.parse::<f64>() {
+        Ok(f) if f.is_finite() && f > 0.0 && f < nyquist => Ok(f),
+        _ => Err(Error::Usage(format!(
+            "--cutoff {arg}: must be `auto` or a frequency in Hz in (0, {nyquist})"
+        ))),
+    }
 }
 
 fn create_out(dir: &Path) -> Result<(), Error> {

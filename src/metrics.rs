@@ -81,8 +81,11 @@ pub struct Summary {
     pub table_hits: usize,
     /// Steps that did not end solved (the fallback command was applied).
     pub solver_failures: usize,
-    /// Scaling factor k used.
+    /// Scaling factor k used (with `--preview none` and no fixed scale: the running scale at
+    /// the end of the drive, its smallest value).
     pub scale: f64,
+    /// `known` (the drive is previewed over the horizon) or `none` (hold prediction).
+    pub preview: String,
     /// Cut-off frequency of the split, Hz.
     pub cutoff_hz: f64,
     /// Sample time, s.
@@ -257,6 +260,7 @@ pub fn summarize(
         table_hits: 0,
         solver_failures: trace.iter().filter(|r| !r.status.is_solved()).count(),
         scale,
+        preview: cfg.preview.as_str().into(),
         cutoff_hz: cfg.tuning.filter.cutoff_hz,
         dt: drive.dt,
         margins,

@@ -9,6 +9,7 @@ use crate::emulator::{ActuatorUse, EmulatorParams, EmulatorPlant};
 use crate::metrics::{self, Summary};
 use crate::online::OnlineSolver;
 use crate::plant::{AxisOutput, ModelPlant, Plant};
+use crate::preview::{self, Preview};
 use crate::reference_solver;
 use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
@@ -75,6 +76,10 @@ pub struct SimConfig {
     pub max_steps: Option<usize>,
     /// Soft tilt-rate bound: `Some` overrides the tuning's `soft_tilt_rate.mode`.
     pub soft_tilt_rate: Option<bool>,
+    /// Whether the drive is known in advance ([`Preview::Known`], the paper's setting) or
+    /// not ([`Preview::None`]: causal split, hold predictor, and the running scale unless
+    /// `scale` is given).
+    pub preview: Preview,
 }
 
 impl SimConfig {
@@ -90,6 +95,7 @@ impl SimConfig {
             scale: None,
             max_steps: None,
             soft_tilt_rate: None,
+            preview: Preview::Known,
         }
     }
 
@@ -294,8 +300,19 @@ fn run<P: Plant>(
     usage: impl Fn(&P) -> Option<ActuatorUse>,
 ) -> SimResult {
     let tuning = &cfg.tuning;
-    let k = scale_for(drive, cfg);
-    let refs = split::references(drive, k, &tuning.filter);
+    let (refs, k) = match cfg.preview {
+        Preview::Known => {
+            let k = scale_for(drive, cfg);
+            (split::references(drive, k, &tuning.filter), k)
+        }
+        Preview::None => {
+            let fixed = cfg.scale.or(tuning.scaling.k);
+            let (refs, ks) = preview::causal_references(drive, fixed, tuning);
+            // The summary reports the scale reached at the end (the smallest, when running).
+            let last = ks.last().copied().unwrap_or(drive.default_scale);
+            (refs, last)
+        }
+    };
     let form = Formulation::new(tuning, cfg.algorithm, cfg.horizon)
         .with_soft_tilt_rate(cfg.soft_tilt_rate());
     let steps = cfg.max_steps.map_or(drive.len(), |m| m.min(drive.len()));
@@ -307,7 +324,13 @@ fn run<P: Plant>(
         let out = plant.output();
         let input = StepInput {
             x0: [out[0].state(), out[1].state()],
-            preview: [refs[0].preview(i, form.n), refs[1].preview(i, form.n)],
+            preview: match cfg.preview {
+                Preview::Known => [refs[0].preview(i, form.n), refs[1].preview(i, form.n)],
+                Preview::None => [
+                    preview::hold(&refs[0], i, form.n),
+                    preview::hold(&refs[1], i, form.n),
+                ],
+            },
         };
         let solve_time_us;
         let started = Instant::now();

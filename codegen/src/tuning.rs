@@ -253,11 +253,28 @@ impl Default for Filter {
 }
 
 /// Motion scaling f̂ = k·a_veh.
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scaling {
     /// k, overriding each scenario's own default when set (the CLI's `--scale` overrides this).
     pub k: Option<f64>,
+    /// Without a known drive (`--preview none`) the scale follows the running maxima of
+    /// |a_veh| and |ȧ_veh|; this floor on the first keeps k finite before the car moves,
+    /// m/s². Default 1 (k ≤ g sin 30° / 1 = 4.9).
+    pub running_floor_f: f64,
+    /// The floor on the running maximum of |ȧ_veh| (of its low-pass part, see the app's
+    /// `preview` module), m/s³. Default 1 (k ≤ 0.44 at 3 °/s).
+    pub running_floor_df: f64,
+}
+
+impl Default for Scaling {
+    fn default() -> Self {
+        Self {
+            k: None,
+            running_floor_f: 1.0,
+            running_floor_df: 1.0,
+        }
+    }
 }
 
 /// When the tilt-rate bound is soft.
@@ -486,6 +503,8 @@ impl Tuning {
         if let Some(k) = self.scaling.k {
             positive("scaling.k", k)?;
         }
+        positive("scaling.running_floor_f", self.scaling.running_floor_f)?;
+        positive("scaling.running_floor_df", self.scaling.running_floor_df)?;
         positive("soft_tilt_rate.w_delta", self.soft_tilt_rate.w_delta)?;
         let r = &self.reference_solver;
         if !(r.eps.is_finite() && r.eps > 0.0 && r.eps < 1e-2) {
