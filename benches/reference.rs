@@ -6,7 +6,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use mca::reference_solver::solve_qp;
 use mca::scenario;
-use mca::simulate::{simulate, PlantKind, SimConfig, SolverKind};
+use mca::simulate::{simulate, SimConfig};
 use mca::split;
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use std::hint::black_box;
@@ -16,13 +16,8 @@ fn step_problem(n: usize) -> (Formulation, StepInput) {
     let tuning = Tuning::default();
     let cfg = SimConfig {
         tuning: tuning.clone(),
-        algorithm: Algorithm::FrequencySplitting,
-        horizon: n,
-        solver: SolverKind::Reference,
-        plant: PlantKind::Model,
-        scale: None,
         max_steps: Some(801),
-        soft_tilt_rate: None,
+        ..SimConfig::reference(Algorithm::FrequencySplitting, n)
     };
     let run = simulate(&drive, &cfg).expect("reference run");
     let refs = split::references(&drive, drive.default_scale, &tuning.filter);

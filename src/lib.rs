@@ -18,6 +18,7 @@ pub mod online;
 pub mod plant;
 pub mod preview;
 pub mod reference_solver;
+pub mod report;
 pub mod scale;
 pub mod scenario;
 pub mod simulate;

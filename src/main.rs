@@ -137,6 +137,22 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// The paper's study and the steps past it as a report: OUT/report.md with PNG figures,
+    /// the CSV behind every figure and table, and every run's summary and trace.
+    Reproduce {
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Cut every drive to its first 10 s (a check of the pipeline, under a minute).
+        #[arg(long)]
+        quick: bool,
+        /// Solver of every run.
+        #[arg(long, value_enum, default_value = "generated")]
+        solver: SolverArg,
+        /// Tuning file (default: mca.toml if present).
+        #[arg(long)]
+        tuning: Option<PathBuf>,
+    },
     /// Prints the paper's scaling-factor recommendation for a scenario.
     RecommendScale {
         /// step, multisine, slalom, or a drive CSV.
@@ -437,6 +453,43 @@ fn recommend_cmd(spec: &str, tuning: Option<&Path>) -> Result<(), Error> {
     Ok(())
 }
 
+fn reproduce_cmd(
+    out: &Path,
+    quick: bool,
+    solver: SolverArg,
+    tuning: Option<&Path>,
+) -> Result<(), Error> {
+    use mca::report::{self, ReportError, StudySettings};
+    use std::io::IsTerminal;
+    let settings = StudySettings {
+        out: out.to_path_buf(),
+        quick,
+        solver: match solver {
+            SolverArg::Generated => SolverKind::Generated,
+            SolverArg::Reference => SolverKind::Reference,
+        },
+        tuning: load_tuning(tuning)?,
+        progress: std::io::stderr().is_terminal(),
+    };
+    create_out(out)?;
+    let done = report::reproduce(&settings).map_err(|e| match e {
+        ReportError::NotAvailable(n) => Error::Usage(n.0),
+        ReportError::Io { path, source } => Error::Output { path, source },
+        other => Error::Output {
+            path: out.to_path_buf(),
+            source: std::io::Error::other(other.to_string()),
+        },
+    })?;
+    println!(
+        "{} runs, {} figures in {:.0} s; wrote {}",
+        done.runs,
+        done.figures.len(),
+        done.elapsed_s,
+        done.report.display()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -458,6 +511,12 @@ fn main() -> ExitCode {
             out: out.as_deref(),
         }),
         Command::RecommendScale { scenario, tuning } => recommend_cmd(scenario, tuning.as_deref()),
+        Command::Reproduce {
+            out,
+            quick,
+            solver,
+            tuning,
+        } => reproduce_cmd(out, *quick, *solver, tuning.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

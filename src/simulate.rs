@@ -257,14 +257,23 @@ fn same_problem(a: &Tuning, b: &Tuning) -> bool {
 /// Runs every `(drive, config)` pair, spread over the machine's cores; the results come back
 /// in the order given.
 pub fn simulate_all(runs: &[(Drive, SimConfig)]) -> Vec<Result<SimResult, NotAvailable>> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    simulate_all_with(runs, threads, &|| {})
+}
+
+/// [`simulate_all`] on at most `threads` threads (1 keeps the runs' solve times free of each
+/// other's load), calling `done` after each run.
+pub fn simulate_all_with(
+    runs: &[(Drive, SimConfig)],
+    threads: usize,
+    done: &(dyn Fn() + Sync),
+) -> Vec<Result<SimResult, NotAvailable>> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
     let next = AtomicUsize::new(0);
     type Slot = Mutex<Option<Result<SimResult, NotAvailable>>>;
     let slots: Vec<Slot> = runs.iter().map(|_| Mutex::new(None)).collect();
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(runs.len());
+    let threads = threads.clamp(1, runs.len().max(1));
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| loop {
@@ -276,6 +285,7 @@ pub fn simulate_all(runs: &[(Drive, SimConfig)]) -> Vec<Result<SimResult, NotAva
                 if let Ok(mut slot) = slots[i].lock() {
                     *slot = Some(result);
                 }
+                done();
             });
         }
     });
