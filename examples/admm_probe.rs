@@ -45,6 +45,7 @@ fn main() {
         eps_dual_rel: env("EPS_DR", 3e-5),
         alpha: env("ALPHA", 1.6),
         check_every: env("CHECK", 5.0) as u32,
+        polish: env("POLISH", 1.0) > 0.5,
         ..Settings::default()
     };
     let mut solver = online::for_problem(problem, settings).unwrap();
@@ -54,6 +55,8 @@ fn main() {
     let mut worst_viol: f64 = 0.0;
     let t0 = std::time::Instant::now();
     let mut time_admm = 0.0;
+    let mut times: Vec<f64> = vec![];
+    let mut polished = 0usize;
     for i in 0..drive.len() {
         let out = plant.output();
         let input = StepInput {
@@ -62,7 +65,10 @@ fn main() {
         };
         let s = std::time::Instant::now();
         let step = solver.step(&input);
-        time_admm += s.elapsed().as_secs_f64();
+        let el = s.elapsed().as_secs_f64();
+        time_admm += el;
+        times.push(el * 1e6);
+        polished += step.polished as usize;
         iters.push(step.iterations);
         if i < 3 || i == 600 {
             println!(
@@ -93,6 +99,14 @@ fn main() {
         time_admm / iters.iter().map(|&v| v as f64).sum::<f64>() * 1e6
     );
     iters.sort();
+    times.sort_by(f64::total_cmp);
+    println!(
+        "polished {polished} of {}; time median {:.1} us p99 {:.1} max {:.1}",
+        iters.len(),
+        times[times.len() / 2],
+        times[times.len() * 99 / 100],
+        times[times.len() - 1]
+    );
     println!(
         "{name} N={n} {}: iters median {} p99 {} max {}; worst gap {worst_gap:.2e} viol {worst_viol:.2e}; admm {:.1} us/step; total {:.1}s",
         alg.as_str(),

@@ -21,6 +21,8 @@ pub struct OnlineStep {
     pub status: StepStatus,
     /// Iterations.
     pub iterations: u32,
+    /// Whether the step's solution is the polished one.
+    pub polished: bool,
 }
 
 /// A horizon-erased online solver.
@@ -59,6 +61,7 @@ impl<const N: usize> OnlineSolver for Sized<N> {
             plan,
             status: out.status,
             iterations: out.iterations,
+            polished: out.polished,
         }
     }
 

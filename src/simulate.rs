@@ -205,6 +205,7 @@ pub fn online_settings(cfg: &SimConfig) -> Settings<f64> {
         alpha: g.alpha,
         adapt_rho: true,
         soft_tilt_rate: cfg.soft_tilt_rate(),
+        polish: g.polish,
     }
 }
 

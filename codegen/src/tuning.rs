@@ -351,6 +351,8 @@ pub struct GeneratedSolver {
     pub check_every: u32,
     /// Over-relaxation α, in (0, 2). Default 1.6.
     pub alpha: f64,
+    /// Polish on the active set ADMM finds (exact optimum when it verifies). Default true.
+    pub polish: bool,
 }
 
 impl Default for GeneratedSolver {
@@ -362,6 +364,7 @@ impl Default for GeneratedSolver {
             max_iter: 2000,
             check_every: 5,
             alpha: 1.6,
+            polish: true,
         }
     }
 }

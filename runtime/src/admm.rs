@@ -30,12 +30,25 @@
 //! level switches the factorization, never refactors. Warm start: the previous step's inputs,
 //! row values and duals shifted by one stage. Termination: primal residual (in the rows' own
 //! units) and dual residual against [`Settings`], checked every `check_every` iterations.
+//!
+//! Polish ([`crate::polish`], on by default in f64): at iterations 10 and 20 the problem is
+//! solved exactly on the limits ADMM's projection holds, and the step ends there if that
+//! point verifies as optimal. It is skipped while the braking disc is active (it couples the
+//! axes) and with the soft tilt-rate bound.
 
+use crate::polish::{Iterate, Polish};
 use crate::predict::{adjoint, adjoint_rows, dot3, rows_of, simulate, TILT_ROWS, TRANSLATION_ROWS};
 use crate::problem::{Problem, ProblemError, Row, Target, AXES, NU, NX, ROWS};
 use crate::real::Real;
 use crate::riccati;
 use crate::status::StepStatus;
+
+/// First polish attempt at this iteration; then at twice as many each time.
+const POLISH_FIRST: u32 = 10;
+/// Last polish attempt at (or after) this iteration.
+const POLISH_LAST: u32 = 20;
+/// ρ_P of the polish over the middle ρ level (row scaling as ADMM's).
+const POLISH_PENALTY: f64 = 1e6;
 
 /// Solver settings, with documented defaults ([`Settings::default`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,6 +70,10 @@ pub struct Settings<T> {
     pub adapt_rho: bool,
     /// Tilt-rate bound soft (`w_δ` penalty on the excess) instead of hard. Default false.
     pub soft_tilt_rate: bool,
+    /// Polish ([`crate::polish`]): at iterations 10 and 20 solve the problem exactly on the
+    /// limits ADMM finds binding and stop if that is optimal. Default true where `T`
+    /// resolves 1 + 1e-10 (f64); false in f32, whose 7 digits the penalty would swamp.
+    pub polish: bool,
 }
 
 impl<T: Real> Default for Settings<T> {
@@ -70,6 +87,7 @@ impl<T: Real> Default for Settings<T> {
             alpha: T::of(1.6),
             adapt_rho: true,
             soft_tilt_rate: false,
+            polish: T::ONE + T::of(1e-10) != T::ONE,
         }
     }
 }
@@ -109,6 +127,8 @@ pub struct StepOutput<T> {
     pub prim_res: T,
     /// Final dual residual.
     pub dual_res: T,
+    /// Whether the solution is the polished one (exact on its active set).
+    pub polished: bool,
 }
 
 type Inputs<T, const N: usize> = [[[T; NU]; N]; AXES];
@@ -143,6 +163,9 @@ pub struct Admm<'a, T, const N: usize> {
     rho: [[T; ROWS]; N],
     rho_inv: [[T; ROWS]; N],
     x0: [[T; NX]; AXES],
+    /// ρ_P of the polish per stage and row.
+    penalty: [[T; ROWS]; N],
+    polisher: Polish<T, N>,
 }
 
 impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
@@ -176,7 +199,16 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             rho: [[T::ONE; ROWS]; N],
             rho_inv: [[T::ONE; ROWS]; N],
             x0: [[T::ZERO; NX]; AXES],
+            penalty: [[T::ZERO; ROWS]; N],
+            polisher: Polish::default(),
         };
+        // The polish penalty: POLISH_PENALTY times the middle ρ level, with the rows' scaling.
+        let mid = problem.rho_levels[problem.rho_levels.len() / 2];
+        for (pk, sk) in solver.penalty.iter_mut().zip(problem.rho_scale) {
+            for r in 0..ROWS {
+                pk[r] = T::of(POLISH_PENALTY) * mid * sk[r];
+            }
+        }
         solver.set_rho();
         Ok(solver)
     }
@@ -199,6 +231,11 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
     /// The last step's planned inputs `[j_k, j_ang,k]`, k = 0..N−1, per axis.
     pub fn plan(&self) -> &[[[T; NU]; N]; AXES] {
         &self.u
+    }
+
+    /// Why the last polish attempt was rejected (diagnostics).
+    pub fn polish_rejection(&self) -> crate::polish::Rejection {
+        self.polisher.rejected
     }
 
     /// The ρ level in use (index into the problem's levels).
@@ -245,6 +282,8 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         let mut status = StepStatus::IterationCap;
         let mut iterations = 0;
         let (mut prim, mut dual) = (T::ZERO, T::ZERO);
+        let mut next_polish = POLISH_FIRST;
+        let mut polished = false;
         while iterations < s.max_iter {
             iterations += 1;
             if !self.iterate() {
@@ -260,6 +299,21 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
                 if prim <= s.eps_prim && dual <= s.eps_dual_abs + s.eps_dual_rel * r.dual_scale {
                     status = StepStatus::Solved;
                     break;
+                }
+                if s.polish && !s.soft_tilt_rate && iterations >= next_polish {
+                    next_polish = if next_polish >= POLISH_LAST {
+                        u32::MAX
+                    } else {
+                        next_polish.saturating_mul(2)
+                    };
+                    if self.try_polish() {
+                        let r = self.residuals();
+                        prim = r.prim;
+                        dual = r.dual;
+                        status = StepStatus::Solved;
+                        polished = true;
+                        break;
+                    }
                 }
                 if s.adapt_rho {
                     self.adapt_rho(&r);
@@ -278,7 +332,52 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             iterations,
             prim_res: prim,
             dual_res: dual,
+            polished,
         }
+    }
+
+    /// Polishes the current iterate; on success adopts the exact solution as the iterate
+    /// (inputs, row values, duals), so the next step warm-starts from it.
+    fn try_polish(&mut self) -> bool {
+        let it = Iterate {
+            h: &self.h,
+            b: &self.b,
+            washout: self.washout,
+            z: &self.z,
+            lam: &self.lam,
+            penalty: &self.penalty,
+            eps_prim: self.settings.eps_prim,
+        };
+        if !self.polisher.solve(&self.p, &it) {
+            return false;
+        }
+        self.u = self.polisher.u;
+        let p = &self.p;
+        for ax in 0..AXES {
+            let (w_s, w_t) = self.washout[ax];
+            for k in 0..N {
+                for r in 0..ROWS {
+                    let bound = p.rows[r].bound;
+                    let y = self.polisher.rows[ax][k][r];
+                    let z = if r == Row::SBrk as usize {
+                        y
+                    } else {
+                        y.clamp_to(-bound, bound)
+                    };
+                    self.z[ax][k][r] = z;
+                    let wash = if r == Row::S as usize {
+                        w_s
+                    } else if r == Row::Theta as usize {
+                        w_t
+                    } else {
+                        T::ZERO
+                    };
+                    self.lam[ax][k][r] = self.polisher.mu[ax][k][r] + wash * z;
+                }
+            }
+        }
+        self.refresh_w();
+        true
     }
 
     /// Washout weights, free response b and linear cost q of this step.
@@ -614,6 +713,7 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             iterations: 0,
             prim_res: T::ZERO,
             dual_res: T::ZERO,
+            polished: false,
         }
     }
 }

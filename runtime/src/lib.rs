@@ -6,8 +6,9 @@
 //! ([`problem::Problem`], filled in by `mca-codegen` and emitted as a `static`), and the online
 //! solver ([`admm::Admm`]) with its status.
 //!
-//! The solver is one mode behind [`admm::Admm::step`]; a warm start from an explicit table and
-//! an active-set refinement are further modes that read the same [`problem::Problem`].
+//! The solver is one mode behind [`admm::Admm::step`]: ADMM, with a [`polish`] that solves the
+//! problem exactly on the limits ADMM finds binding (f64). A warm start from an explicit table
+//! is a further mode that reads the same [`problem::Problem`].
 #![no_std]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -18,6 +19,7 @@ extern crate std;
 pub mod admm;
 pub mod demo;
 pub mod model;
+pub mod polish;
 pub mod predict;
 pub mod problem;
 pub mod real;
