@@ -31,11 +31,12 @@
 //! row values and duals shifted by one stage. Termination: primal residual (in the rows' own
 //! units) and dual residual against [`Settings`], checked every `check_every` iterations.
 //!
-//! Polish ([`crate::polish`], on by default in f64): at iterations 10 and 20 the problem is
+//! Polish (module `polish`, cargo feature `polish`; on by default in f64): at iterations 10 and 20 the problem is
 //! solved exactly on the limits ADMM's projection holds, and the step ends there if that
 //! point verifies as optimal. It is skipped while the braking disc is active (it couples the
 //! axes) and with the soft tilt-rate bound.
 
+#[cfg(feature = "polish")]
 use crate::polish::{Iterate, Polish};
 use crate::predict::{adjoint, adjoint_rows, dot3, rows_of, simulate, TILT_ROWS, TRANSLATION_ROWS};
 use crate::problem::{Problem, ProblemError, Row, Target, AXES, NU, NX, ROWS};
@@ -48,6 +49,7 @@ const POLISH_FIRST: u32 = 10;
 /// Last polish attempt at (or after) this iteration.
 const POLISH_LAST: u32 = 20;
 /// ρ_P of the polish over the middle ρ level (row scaling as ADMM's).
+#[cfg(feature = "polish")]
 const POLISH_PENALTY: f64 = 1e6;
 
 /// Solver settings, with documented defaults ([`Settings::default`]).
@@ -70,8 +72,9 @@ pub struct Settings<T> {
     pub adapt_rho: bool,
     /// Tilt-rate bound soft (`w_δ` penalty on the excess) instead of hard. Default false.
     pub soft_tilt_rate: bool,
-    /// Polish ([`crate::polish`]): at iterations 10 and 20 solve the problem exactly on the
-    /// limits ADMM finds binding and stop if that is optimal. Default true where `T`
+    /// Polish (module `polish`, cargo feature `polish`, on by default): at iterations 10 and
+    /// 20 solve the problem exactly on the limits ADMM finds binding and stop if that is
+    /// optimal. Default true where `T`
     /// resolves 1 + 1e-10 (f64); false in f32, whose 7 digits the penalty would swamp.
     pub polish: bool,
 }
@@ -87,7 +90,7 @@ impl<T: Real> Default for Settings<T> {
             alpha: T::of(1.6),
             adapt_rho: true,
             soft_tilt_rate: false,
-            polish: T::ONE + T::of(1e-10) != T::ONE,
+            polish: cfg!(feature = "polish") && T::ONE + T::of(1e-10) != T::ONE,
         }
     }
 }
@@ -164,7 +167,9 @@ pub struct Admm<'a, T, const N: usize> {
     rho_inv: [[T; ROWS]; N],
     x0: [[T; NX]; AXES],
     /// ρ_P of the polish per stage and row.
+    #[cfg(feature = "polish")]
     penalty: [[T; ROWS]; N],
+    #[cfg(feature = "polish")]
     polisher: Polish<T, N>,
 }
 
@@ -199,14 +204,19 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             rho: [[T::ONE; ROWS]; N],
             rho_inv: [[T::ONE; ROWS]; N],
             x0: [[T::ZERO; NX]; AXES],
+            #[cfg(feature = "polish")]
             penalty: [[T::ZERO; ROWS]; N],
+            #[cfg(feature = "polish")]
             polisher: Polish::default(),
         };
         // The polish penalty: POLISH_PENALTY times the middle ρ level, with the rows' scaling.
-        let mid = problem.rho_levels[problem.rho_levels.len() / 2];
-        for (pk, sk) in solver.penalty.iter_mut().zip(problem.rho_scale) {
-            for r in 0..ROWS {
-                pk[r] = T::of(POLISH_PENALTY) * mid * sk[r];
+        #[cfg(feature = "polish")]
+        {
+            let mid = problem.rho_levels[problem.rho_levels.len() / 2];
+            for (pk, sk) in solver.penalty.iter_mut().zip(problem.rho_scale) {
+                for r in 0..ROWS {
+                    pk[r] = T::of(POLISH_PENALTY) * mid * sk[r];
+                }
             }
         }
         solver.set_rho();
@@ -234,6 +244,7 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
     }
 
     /// Why the last polish attempt was rejected (diagnostics).
+    #[cfg(feature = "polish")]
     pub fn polish_rejection(&self) -> crate::polish::Rejection {
         self.polisher.rejected
     }
@@ -336,8 +347,15 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         }
     }
 
+    /// Without the `polish` feature there is nothing to polish with.
+    #[cfg(not(feature = "polish"))]
+    fn try_polish(&mut self) -> bool {
+        false
+    }
+
     /// Polishes the current iterate; on success adopts the exact solution as the iterate
     /// (inputs, row values, duals), so the next step warm-starts from it.
+    #[cfg(feature = "polish")]
     fn try_polish(&mut self) -> bool {
         let it = Iterate {
             h: &self.h,

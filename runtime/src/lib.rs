@@ -19,6 +19,7 @@ extern crate std;
 pub mod admm;
 pub mod demo;
 pub mod model;
+#[cfg(feature = "polish")]
 pub mod polish;
 pub mod predict;
 pub mod problem;
