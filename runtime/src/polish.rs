@@ -24,6 +24,7 @@
 use crate::predict::{chain_step, dot3};
 use crate::problem::{Problem, Row, AXES, NU, NX, RICCATI_STAGE, ROWS};
 use crate::real::Real;
+use crate::riccati::costate_step;
 
 /// Row values or multipliers per axis, stage and row.
 pub type RowValues<T, const N: usize> = [[[T; ROWS]; N]; AXES];
@@ -108,6 +109,15 @@ fn row_vector<T: Real>(p: &Problem<'_, T>, r: usize) -> [T; NX] {
     let mut c = [T::ZERO; NX];
     c[o..o + 3].copy_from_slice(&spec.c);
     c
+}
+
+/// The limit an active row sits on: `+bound` for `side > 0`, `−bound` otherwise.
+fn limit_of<T: Real>(p: &Problem<'_, T>, r: usize, side: i8) -> T {
+    if side > 0 {
+        p.rows[r].bound
+    } else {
+        -p.rows[r].bound
+    }
 }
 
 /// The washout weight on row `r` of axis weights `(w_s, w_θ)`, zero for other rows.
@@ -328,12 +338,7 @@ impl<T: Real, const N: usize> Polish<T, N> {
                     let mut coef = washout_of(r, it.washout[ax]) * br;
                     let side = self.active[ax][k][r];
                     if side != 0 {
-                        let target = if side > 0 {
-                            p.rows[r].bound
-                        } else {
-                            -p.rows[r].bound
-                        };
-                        coef += it.penalty[k][r] * (br - target) + self.mu[ax][k][r];
+                        coef += it.penalty[k][r] * (br - limit_of(p, r, side)) + self.mu[ax][k][r];
                     }
                     for (gi, ci) in g.iter_mut().zip(&cs[r]) {
                         *gi += coef * *ci;
@@ -354,20 +359,7 @@ impl<T: Real, const N: usize> Polish<T, N> {
                     -(hinv[2] * t[0] + hinv[3] * t[1]),
                 ];
                 if k >= 1 {
-                    let l = ell(k - 1);
-                    let at = |o: usize| {
-                        [
-                            a[0][0] * pv[o],
-                            a[0][1] * pv[o] + a[1][1] * pv[o + 1],
-                            a[0][2] * pv[o] + a[1][2] * pv[o + 1] + a[2][2] * pv[o + 2],
-                        ]
-                    };
-                    let (tr, ti) = (at(0), at(3));
-                    let mut next = [tr[0], tr[1], tr[2], ti[0], ti[1], ti[2]];
-                    for (j, nj) in next.iter_mut().enumerate() {
-                        *nj += l[j] + gain[j] * t[0] + gain[NX + j] * t[1];
-                    }
-                    pv = next;
+                    pv = costate_step(a, &pv, &ell(k - 1), gain, &t);
                 }
             }
             // Forward sweep: inputs, states (from x_0 = 0; b holds the free response), rows.
@@ -391,12 +383,7 @@ impl<T: Real, const N: usize> Polish<T, N> {
                     self.rows[ax][k][r] = y;
                     let side = self.active[ax][k][r];
                     if side != 0 {
-                        let target = if side > 0 {
-                            p.rows[r].bound
-                        } else {
-                            -p.rows[r].bound
-                        };
-                        let e = y - target;
+                        let e = y - limit_of(p, r, side);
                         self.mu[ax][k][r] += it.penalty[k][r] * e;
                         worst = worst.max(e.abs());
                     }

@@ -50,25 +50,37 @@ pub fn backward<T: Real, const N: usize>(
                 -(hinv[2] * t[0] + hinv[3] * t[1]),
             ];
             if k >= 1 {
-                let l = ell(ax, k - 1);
-                // Aᵀp per chain (A upper triangular).
-                let at = |o: usize| {
-                    [
-                        a[0][0] * pa[o],
-                        a[0][1] * pa[o] + a[1][1] * pa[o + 1],
-                        a[0][2] * pa[o] + a[1][2] * pa[o + 1] + a[2][2] * pa[o + 2],
-                    ]
-                };
-                let (tr, ti) = (at(0), at(3));
-                let mut next = [tr[0], tr[1], tr[2], ti[0], ti[1], ti[2]];
-                for (j, nj) in next.iter_mut().enumerate() {
-                    *nj += l[j] + gain[j] * t[0] + gain[NX + j] * t[1];
-                }
-                pv[ax] = next;
+                pv[ax] = costate_step(a, &pa, &ell(ax, k - 1), gain, &t);
             }
         }
     }
     true
+}
+
+/// One step of the backward costate recursion, `p_k = ℓ_k + Aᵀp_{k+1} + K_kᵀ t_k`, with `A`
+/// the two chains' block-diagonal (upper-triangular) matrix and `gain` the stage's `K_k`
+/// (2×6, row major).
+#[inline]
+pub fn costate_step<T: Real>(
+    a: &[[T; 3]; 3],
+    p_next: &[T; NX],
+    ell: &[T; NX],
+    gain: &[T],
+    t: &[T; NU],
+) -> [T; NX] {
+    let at = |o: usize| {
+        [
+            a[0][0] * p_next[o],
+            a[0][1] * p_next[o] + a[1][1] * p_next[o + 1],
+            a[0][2] * p_next[o] + a[1][2] * p_next[o + 1] + a[2][2] * p_next[o + 2],
+        ]
+    };
+    let (tr, ti) = (at(0), at(3));
+    let mut next = [tr[0], tr[1], tr[2], ti[0], ti[1], ti[2]];
+    for (j, nj) in next.iter_mut().enumerate() {
+        *nj += ell[j] + gain[j] * t[0] + gain[NX + j] * t[1];
+    }
+    next
 }
 
 /// The forward sweep of both axes from `x_0 = 0` (interleaved: two independent dependency
