@@ -108,7 +108,8 @@ pub struct Summary {
     pub actuator: Option<crate::emulator::ActuatorUse>,
 }
 
-fn rmse(it: impl Iterator<Item = f64>) -> f64 {
+/// Root mean square of the values (of errors: their RMSE); 0 for none.
+pub fn rms(it: impl Iterator<Item = f64>) -> f64 {
     let (sum, n) = it.fold((0.0, 0usize), |(s, n), e| (s + e * e, n + 1));
     if n == 0 {
         0.0
@@ -208,7 +209,7 @@ pub fn summarize(
     trace: &[TraceRow],
     actuator: Option<crate::emulator::ActuatorUse>,
 ) -> Summary {
-    let rmse_axis = |ax: usize| rmse(trace.iter().map(|r| r.plant[ax].f - r.reference[ax].0));
+    let rmse_axis = |ax: usize| rms(trace.iter().map(|r| r.plant[ax].f - r.reference[ax].0));
     let (rmse_long, rmse_lat) = (rmse_axis(0), rmse_axis(1));
     let max_of = |f: &dyn Fn(&AxisOutput) -> f64| {
         trace

@@ -10,7 +10,7 @@
 //! without a units line `Ax` and `Ay` are taken as g; a units line may say `g`, `m/s2`,
 //! `m/s^2`, `m/s²` or `ft/s2` for them and `s` or `sec` for `Time`.
 
-use super::{DriveError, DriveSamples};
+use super::{read_text, DriveError, DriveSamples};
 use std::path::Path;
 
 /// Standard gravity, m/s² per g (the unit CarSim's `Ax`, `Ay` are in by default).
@@ -28,16 +28,7 @@ pub fn is_header(first_line: &str) -> bool {
 
 /// Reads a CarSim text export.
 pub fn read(path: &Path) -> Result<DriveSamples, DriveError> {
-    let bytes = std::fs::read(path).map_err(|source| DriveError::Io {
-        path: path.into(),
-        source,
-    })?;
-    let text = String::from_utf8(bytes).map_err(|e| DriveError::Csv {
-        path: path.into(),
-        line: 1,
-        message: format!("not UTF-8 text: {e}"),
-    })?;
-    parse(&text, path)
+    parse(&read_text(path)?, path)
 }
 
 /// Parses the text of a CarSim export; `path` names it in messages.

@@ -13,7 +13,7 @@
 //! m/s², are the drive's `a_long` and `a_lat`: body frame because the driver feels them
 //! there, and leftward positive as in ISO 8855, like the CSV contract's `a_lat`.
 
-use super::{DriveError, DriveSamples};
+use super::{read_text, DriveError, DriveSamples};
 use std::path::{Path, PathBuf};
 
 /// Values per OXTS data line.
@@ -84,18 +84,6 @@ pub fn read(path: &Path) -> Result<DriveSamples, DriveError> {
         out.a_lat.push(values[AY]);
     }
     Ok(out)
-}
-
-fn read_text(path: &Path) -> Result<String, DriveError> {
-    let bytes = std::fs::read(path).map_err(|source| DriveError::Io {
-        path: path.into(),
-        source,
-    })?;
-    String::from_utf8(bytes).map_err(|e| DriveError::Csv {
-        path: path.into(),
-        line: 1,
-        message: format!("not UTF-8 text: {e}"),
-    })
 }
 
 /// The 30 values of one OXTS data file (its first non-blank line).

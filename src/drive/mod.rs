@@ -98,6 +98,19 @@ pub fn read_any(path: &Path) -> Result<DriveSamples, DriveError> {
     parse(&text, path)
 }
 
+/// Reads a text file of a drive format (KITTI, CarSim): I/O and UTF-8 errors name the file.
+fn read_text(path: &Path) -> Result<String, DriveError> {
+    let bytes = std::fs::read(path).map_err(|source| DriveError::Io {
+        path: path.into(),
+        source,
+    })?;
+    String::from_utf8(bytes).map_err(|e| DriveError::Csv {
+        path: path.into(),
+        line: 1,
+        message: format!("not UTF-8 text: {e}"),
+    })
+}
+
 /// Reads a drive file (the CSV contract).
 pub fn read(path: &Path) -> Result<DriveSamples, DriveError> {
     let text = std::fs::read(path).map_err(|source| DriveError::Io {

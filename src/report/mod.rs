@@ -1032,22 +1032,13 @@ fn cutoff_section(
     Ok(())
 }
 
-fn rms(v: impl Iterator<Item = f64>) -> f64 {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
-    if n == 0 {
-        0.0
-    } else {
-        (s / n as f64).sqrt()
-    }
-}
-
 /// RMSE total relative to the RMS of the run's own reference f̂ (both axes).
 fn relative_rmse(r: &SimResult) -> f64 {
-    let ref_rms = rms(r
-        .trace
-        .iter()
-        .flat_map(|row| [row.reference[0].0, row.reference[1].0]))
-        * std::f64::consts::SQRT_2;
+    let ref_rms = crate::metrics::rms(
+        r.trace
+            .iter()
+            .flat_map(|row| [row.reference[0].0, row.reference[1].0]),
+    ) * std::f64::consts::SQRT_2;
     r.summary.rmse_total / ref_rms.max(1e-12)
 }
 
