@@ -48,51 +48,55 @@ fn main() {
         polish: env("POLISH", 1.0) > 0.5,
         ..Settings::default()
     };
-    let mut solver = online::for_problem(problem, settings).unwrap();
-    let mut plant = ModelPlant::new(tuning.dt);
+    // Each step's time is the least over REPEAT closed loops (the iterates are deterministic),
+    // which takes out most of a shared machine's noise.
+    let repeat = env("REPEAT", 1.0).max(1.0) as usize;
+    let mut best: Vec<f64> = vec![f64::INFINITY; drive.len()];
     let mut iters = vec![];
     let mut worst_gap: f64 = 0.0;
     let mut worst_viol: f64 = 0.0;
     let t0 = std::time::Instant::now();
     let mut time_admm = 0.0;
-    let mut times: Vec<f64> = vec![];
     let mut polished = 0usize;
-    for i in 0..drive.len() {
-        let out = plant.output();
-        let input = StepInput {
-            x0: [out[0].state(), out[1].state()],
-            preview: [refs[0].preview(i, n), refs[1].preview(i, n)],
-        };
-        let s = std::time::Instant::now();
-        let step = solver.step(&input);
-        let el = s.elapsed().as_secs_f64();
-        time_admm += el;
-        times.push(el * 1e6);
-        polished += step.polished as usize;
-        iters.push(step.iterations);
-        if i < 3 || i == 600 {
-            println!(
-                "{i}: {:?} {:?} it {}",
-                step.status, step.command, step.iterations
-            );
-        }
-        if i % every == 0 {
-            let qp = form.condensed(&input);
-            let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
-            let obj = qp.objective(&step.plan);
-            let gap = (obj - r.objective) / r.objective.abs().max(1e-12);
-            let viol = qp.max_violation(&step.plan);
-            worst_gap = worst_gap.max(gap.abs());
-            worst_viol = worst_viol.max(viol);
-            if gap.abs() > 1e-4 || viol > 1e-5 {
-                println!(
-                    "step {i}: gap {gap:.2e} viol {viol:.2e} iters {} {:?} ref {:?}",
-                    step.iterations, step.status, r.status
-                );
+    for rep in 0..repeat {
+        let mut solver = online::for_problem(problem, settings).unwrap();
+        let mut plant = ModelPlant::new(tuning.dt);
+        for i in 0..drive.len() {
+            let out = plant.output();
+            let input = StepInput {
+                x0: [out[0].state(), out[1].state()],
+                preview: [refs[0].preview(i, n), refs[1].preview(i, n)],
+            };
+            let s = std::time::Instant::now();
+            let step = solver.step(&input);
+            let el = s.elapsed().as_secs_f64();
+            best[i] = best[i].min(el * 1e6);
+            if rep > 0 {
+                plant.step(step.command);
+                continue;
             }
+            time_admm += el;
+            polished += step.polished as usize;
+            iters.push(step.iterations);
+            if i % every == 0 {
+                let qp = form.condensed(&input);
+                let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
+                let obj = qp.objective(&step.plan);
+                let gap = (obj - r.objective) / r.objective.abs().max(1e-12);
+                let viol = qp.max_violation(&step.plan);
+                worst_gap = worst_gap.max(gap.abs());
+                worst_viol = worst_viol.max(viol);
+                if gap.abs() > 1e-4 || viol > 1e-5 {
+                    println!(
+                        "step {i}: gap {gap:.2e} viol {viol:.2e} iters {} {:?} ref {:?}",
+                        step.iterations, step.status, r.status
+                    );
+                }
+            }
+            plant.step(step.command);
         }
-        plant.step(step.command);
     }
+    let mut times = best;
     let mean = iters.iter().map(|&v| v as f64).sum::<f64>() / iters.len() as f64;
     println!(
         "mean iters {mean:.1}, us/iter {:.2}",

@@ -32,17 +32,23 @@ fn run(name: &str, alg: Algorithm, polish: bool, check_every: usize) -> (usize, 
             polished += 1;
             if polished % check_every == 1 {
                 let qp = form.condensed(&input);
-                let r = reference_solver::solve_qp(&form.sparse(&input), &t.reference_solver);
+                // The condensed QP, the very variables the polish solves for: Clarabel's
+                // sparse form ends about 1e-6 short of it in objective on some steps.
+                let r = reference_solver::solve_qp(&qp, &t.reference_solver);
                 assert!(r.status.is_solved(), "{name} step {i}: {:?}", r.status);
-                let gap = (qp.objective(&step.plan) - r.objective) / r.objective.abs().max(1e-9);
-                // Clarabel stops at 1e-8; ADMM alone is held to 1e-4.
+                let diff = qp.objective(&step.plan) - r.objective;
+                // Clarabel's optimum is itself exact only to its absolute gap tolerance
+                // (1e-8, which is 3e-6 of the smallest objectives here); ADMM alone is held
+                // to 1e-4.
+                let allowed = 1e-6 * r.objective.abs() + t.reference_solver.eps;
                 assert!(
-                    gap.abs() <= 1e-6,
-                    "{name} {} step {i}: gap {gap:e}",
+                    diff.abs() <= allowed,
+                    "{name} {} step {i}: objective {diff:e} off Clarabel's (allowed {allowed:e})",
                     alg.as_str()
                 );
+                // The polish accepts a point only within 1 % of the primal tolerance.
                 let viol = qp.max_violation(&step.plan);
-                assert!(viol <= 5e-6, "{name} step {i}: violation {viol:e}");
+                assert!(viol <= 1e-7, "{name} step {i}: violation {viol:e}");
                 checked += 1;
             }
         }
@@ -57,6 +63,9 @@ fn polished_steps_are_exact_optima() {
         ("step", Algorithm::FrequencySplitting, 0.1),
         ("multisine", Algorithm::FrequencySplitting, 0.3),
         ("multisine", Algorithm::Benchmark, 0.1),
+        // The braking disc is active on most slalom steps: the joint two-axis polish.
+        ("slalom", Algorithm::FrequencySplitting, 0.5),
+        ("slalom", Algorithm::Benchmark, 0.3),
     ] {
         let (steps, polished, checked) = run(name, alg, true, 25);
         assert!(

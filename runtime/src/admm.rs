@@ -31,10 +31,11 @@
 //! row values and duals shifted by one stage. Termination: primal residual (in the rows' own
 //! units) and dual residual against [`Settings`], checked every `check_every` iterations.
 //!
-//! Polish (module `polish`, cargo feature `polish`; on by default in f64): at iterations 10 and 20 the problem is
-//! solved exactly on the limits ADMM's projection holds, and the step ends there if that
-//! point verifies as optimal. It is skipped while the braking disc is active (it couples the
-//! axes) and with the soft tilt-rate bound.
+//! Polish (module `polish`, cargo feature `polish`; on by default in f64): at iterations 1, 2,
+//! 4, …, 32 the problem is solved exactly on the limits ADMM's projection holds, the braking
+//! disc as its supporting half-plane where it is held, and the step ends there if that point
+//! verifies as optimal. Warm-started, ADMM's projection has the active set after one
+//! iteration on most steps. Not with the soft tilt-rate bound.
 
 #[cfg(feature = "polish")]
 use crate::polish::{Iterate, Polish};
@@ -44,10 +45,11 @@ use crate::real::Real;
 use crate::riccati;
 use crate::status::StepStatus;
 
-/// First polish attempt at this iteration; then at twice as many each time.
-const POLISH_FIRST: u32 = 10;
-/// Last polish attempt at (or after) this iteration.
-const POLISH_LAST: u32 = 20;
+/// First polish attempt at this iteration; then at twice as many each time. Measured on the
+/// three scenarios at N = 40, 1 and 2 give the lowest median times; 5 costs 20–60 % more.
+const POLISH_FIRST: u32 = 1;
+/// Last polish attempt at this iteration (failed attempts cost a factorization each).
+const POLISH_LAST: u32 = 32;
 /// ρ_P of the polish over the middle ρ level (row scaling as ADMM's).
 #[cfg(feature = "polish")]
 const POLISH_PENALTY: f64 = 1e6;
@@ -72,10 +74,10 @@ pub struct Settings<T> {
     pub adapt_rho: bool,
     /// Tilt-rate bound soft (`w_δ` penalty on the excess) instead of hard. Default false.
     pub soft_tilt_rate: bool,
-    /// Polish (module `polish`, cargo feature `polish`, on by default): at iterations 10 and
-    /// 20 solve the problem exactly on the limits ADMM finds binding and stop if that is
-    /// optimal. Default true where `T`
-    /// resolves 1 + 1e-10 (f64); false in f32, whose 7 digits the penalty would swamp.
+    /// Polish (module `polish`, cargo feature `polish`, on by default): at iterations 1, 2,
+    /// 4, …, 32 solve the problem exactly on the limits ADMM finds binding and stop if that
+    /// is optimal. Default true where `T` resolves 1 + 1e-10 (f64); false in f32, whose 7
+    /// digits the penalty would swamp.
     pub polish: bool,
 }
 
@@ -249,6 +251,17 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         self.polisher.rejected
     }
 
+    /// Method-of-multipliers rounds and working-set steps of the last polish attempt, and
+    /// whether it held the braking disc (diagnostics).
+    #[cfg(feature = "polish")]
+    pub fn polish_rounds(&self) -> (u32, u32, bool) {
+        (
+            self.polisher.rounds,
+            self.polisher.turns,
+            self.polisher.joint,
+        )
+    }
+
     /// The ρ level in use (index into the problem's levels).
     pub fn rho_level(&self) -> usize {
         self.level
@@ -300,6 +313,23 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             if !self.iterate() {
                 return self.fallback(x0, StepStatus::NumericalTrouble);
             }
+            // A due polish goes first: when it verifies, the step is solved exactly and
+            // ADMM's own residuals need not be checked.
+            if s.polish && !s.soft_tilt_rate && iterations == next_polish {
+                next_polish = if next_polish >= POLISH_LAST {
+                    u32::MAX
+                } else {
+                    next_polish.saturating_mul(2)
+                };
+                if self.try_polish() {
+                    let r = self.residuals();
+                    prim = r.prim;
+                    dual = r.dual;
+                    status = StepStatus::Solved;
+                    polished = true;
+                    break;
+                }
+            }
             if iterations % s.check_every.max(1) == 0 || iterations == s.max_iter {
                 let r = self.residuals();
                 prim = r.prim;
@@ -309,22 +339,15 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
                 }
                 if prim <= s.eps_prim && dual <= s.eps_dual_abs + s.eps_dual_rel * r.dual_scale {
                     status = StepStatus::Solved;
-                    break;
-                }
-                if s.polish && !s.soft_tilt_rate && iterations >= next_polish {
-                    next_polish = if next_polish >= POLISH_LAST {
-                        u32::MAX
-                    } else {
-                        next_polish.saturating_mul(2)
-                    };
-                    if self.try_polish() {
+                    // ADMM's active set is now at its best: one more polish makes the point
+                    // exact (at tolerance, a small objective can move by 1e-4 relative).
+                    if s.polish && !s.soft_tilt_rate && self.try_polish() {
                         let r = self.residuals();
                         prim = r.prim;
                         dual = r.dual;
-                        status = StepStatus::Solved;
                         polished = true;
-                        break;
                     }
+                    break;
                 }
                 if s.adapt_rho {
                     self.adapt_rho(&r);
@@ -392,6 +415,16 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
                     };
                     self.lam[ax][k][r] = self.polisher.mu[ax][k][r] + wash * z;
                 }
+            }
+        }
+        // The disc rows onto the disc (the polished point may sit up to eps_prim outside).
+        let (id, radius) = (Row::SBrk as usize, p.rows[Row::SBrk as usize].bound);
+        for k in 0..N {
+            let (s0, s1) = (self.z[0][k][id], self.z[1][k][id]);
+            let norm = (s0 * s0 + s1 * s1).sqrt();
+            if norm > radius {
+                self.z[0][k][id] = s0 * (radius / norm);
+                self.z[1][k][id] = s1 * (radius / norm);
             }
         }
         self.refresh_w();
