@@ -105,9 +105,12 @@ fn main() {
     iters.sort();
     times.sort_by(f64::total_cmp);
     println!(
-        "polished {polished} of {}; time median {:.1} us p99 {:.1} max {:.1}",
+        "polished {polished} of {}; time median {:.1} us p25 {:.1} p75 {:.1} mean {:.1} p99 {:.1} max {:.1}",
         iters.len(),
         times[times.len() / 2],
+        times[times.len() / 4],
+        times[times.len() * 3 / 4],
+        times.iter().sum::<f64>() / times.len() as f64,
         times[times.len() * 99 / 100],
         times[times.len() - 1]
     );

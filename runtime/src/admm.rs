@@ -31,11 +31,12 @@
 //! row values and duals shifted by one stage. Termination: primal residual (in the rows' own
 //! units) and dual residual against [`Settings`], checked every `check_every` iterations.
 //!
-//! Polish (module `polish`, cargo feature `polish`; on by default in f64): at iterations 1, 2,
-//! 4, …, 32 the problem is solved exactly on the limits ADMM's projection holds, the braking
-//! disc as its supporting half-plane where it is held, and the step ends there if that point
-//! verifies as optimal. Warm-started, ADMM's projection has the active set after one
-//! iteration on most steps. Not with the soft tilt-rate bound.
+//! Polish (module `polish`, cargo feature `polish`; on by default in f64): the problem is
+//! solved exactly on the limits the iterate holds, the braking disc as its supporting
+//! half-plane where it is held, with working-set steps when a multiplier has the wrong sign
+//! or a dropped limit is crossed; the step ends there if that point verifies as optimal.
+//! At ADMM iterations 1, 2, 4, …, 32 and at ADMM's convergence: warm-started, one iteration
+//! puts the iterate on the right active set on most steps. Not with the soft tilt-rate bound.
 
 #[cfg(feature = "polish")]
 use crate::polish::{Iterate, Polish};
@@ -75,9 +76,9 @@ pub struct Settings<T> {
     /// Tilt-rate bound soft (`w_δ` penalty on the excess) instead of hard. Default false.
     pub soft_tilt_rate: bool,
     /// Polish (module `polish`, cargo feature `polish`, on by default): at iterations 1, 2,
-    /// 4, …, 32 solve the problem exactly on the limits ADMM finds binding and stop if that
-    /// is optimal. Default true where `T` resolves 1 + 1e-10 (f64); false in f32, whose 7
-    /// digits the penalty would swamp.
+    /// 4, …, 32 and at convergence, solve the problem exactly on the limits found binding
+    /// and stop if that is optimal. Default true where `T` resolves 1 + 1e-10 (f64); false
+    /// in f32, whose 7 digits the penalty would swamp.
     pub polish: bool,
 }
 

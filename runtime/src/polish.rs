@@ -29,9 +29,17 @@
 //! brings the point onto the circle to 1 % of the primal tolerance.
 //!
 //! The polished point is accepted only if it is optimal for the true problem: every dropped
-//! row within its limit, the disc held, every multiplier of its limit's sign. Then it is the
-//! KKT point of the convex problem, hence its optimum. Otherwise ADMM goes on from where it
-//! was. The soft tilt-rate mode is not polished.
+//! row within its limit (to 1 % of the primal tolerance), the disc held, every multiplier of
+//! its limit's sign. Then it is the KKT point of the convex problem, hence its optimum. If
+//! not, up to three working-set steps follow, as in a primal-dual active-set method: rows
+//! whose multiplier has the wrong sign are dropped, dropped rows (and disc stages) the point
+//! crosses are added, and the problem is solved again. If that does not verify either, ADMM
+//! goes on from where it was. The soft tilt-rate mode is not polished.
+//!
+//! The solver calls it at ADMM iterations 1, 2, 4, …, 32 and when ADMM converges. An attempt
+//! on the warm start itself (the last step's active set shifted, before any iteration) was
+//! measured and dropped: it fails often enough on the slalom that its failed factorizations
+//! cost more (3.2 M against 1.8 M instructions per step) than the one iteration it saves.
 
 use crate::predict::{chain_step, dot3};
 use crate::problem::{Problem, Row, AXES, NU, NX, ROWS};
