@@ -316,7 +316,8 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             }
             // A due polish goes first: when it verifies, the step is solved exactly and
             // ADMM's own residuals need not be checked.
-            if s.polish && !s.soft_tilt_rate && iterations == next_polish {
+            let polish_due = s.polish && !s.soft_tilt_rate && iterations == next_polish;
+            if polish_due {
                 next_polish = if next_polish >= POLISH_LAST {
                     u32::MAX
                 } else {
@@ -341,8 +342,9 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
                 if prim <= s.eps_prim && dual <= s.eps_dual_abs + s.eps_dual_rel * r.dual_scale {
                     status = StepStatus::Solved;
                     // ADMM's active set is now at its best: one more polish makes the point
-                    // exact (at tolerance, a small objective can move by 1e-4 relative).
-                    if s.polish && !s.soft_tilt_rate && self.try_polish() {
+                    // exact (at tolerance, a small objective can move by 1e-4 relative),
+                    // unless this very iterate was just polished and failed.
+                    if s.polish && !s.soft_tilt_rate && !polish_due && self.try_polish() {
                         let r = self.residuals();
                         prim = r.prim;
                         dual = r.dual;
