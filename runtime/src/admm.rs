@@ -252,15 +252,12 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         self.polisher.rejected
     }
 
-    /// Method-of-multipliers rounds and working-set steps of the last polish attempt, and
-    /// whether it held the braking disc (diagnostics).
+    /// Method-of-multipliers rounds, half-plane turns and working-set steps of the last
+    /// polish attempt, and whether it held the braking disc (diagnostics).
     #[cfg(feature = "polish")]
-    pub fn polish_rounds(&self) -> (u32, u32, bool) {
-        (
-            self.polisher.rounds,
-            self.polisher.turns,
-            self.polisher.joint,
-        )
+    pub fn polish_rounds(&self) -> (u32, u32, u32, bool) {
+        let p = &self.polisher;
+        (p.rounds, p.turns, p.working_set_steps, p.joint)
     }
 
     /// The ρ level in use (index into the problem's levels).
@@ -420,7 +417,8 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
                 }
             }
         }
-        // The disc rows onto the disc (the polished point may sit up to eps_prim outside).
+        // The disc rows onto the disc (the polished point may sit up to 1 % of eps_prim
+        // outside).
         let (id, radius) = (Row::SBrk as usize, p.rows[Row::SBrk as usize].bound);
         for k in 0..N {
             let (s0, s1) = (self.z[0][k][id], self.z[1][k][id]);

@@ -72,7 +72,7 @@ pub struct Iterate<'a, T, const N: usize> {
     pub lam: &'a RowValues<T, N>,
     /// ρ_P per stage and row.
     pub penalty: &'a [[T; ROWS]],
-    /// Feasibility tolerance of the dropped rows, in their units.
+    /// ADMM's primal tolerance, in the rows' units; the polish holds its points to 1 % of it.
     pub eps_prim: T,
 }
 
@@ -110,7 +110,7 @@ pub struct Polish<T, const N: usize> {
     /// Times the last attempt turned the half-planes.
     pub turns: u32,
     /// Working-set steps of the last attempt.
-    pub retries: u32,
+    pub working_set_steps: u32,
 }
 
 /// Why a polish attempt was rejected.
@@ -154,7 +154,7 @@ impl<T: Real, const N: usize> Default for Polish<T, N> {
             joint: false,
             rounds: 0,
             turns: 0,
-            retries: 0,
+            working_set_steps: 0,
         }
     }
 }
@@ -257,7 +257,7 @@ impl<T: Real, const N: usize> Polish<T, N> {
         self.rejected = Rejection::None;
         self.rounds = 0;
         self.turns = 0;
-        self.retries = 0;
+        self.working_set_steps = 0;
         self.joint = self.guess(p, it);
         let tight = it.eps_prim * T::of(1e-2);
         let mut why = Rejection::None;
@@ -282,7 +282,7 @@ impl<T: Real, const N: usize> Polish<T, N> {
             {
                 break;
             }
-            self.retries += 1;
+            self.working_set_steps += 1;
             self.joint = self.disc.iter().any(|d| *d);
         }
         self.rejected = why;

@@ -61,7 +61,7 @@ pub fn backward<T: Real, const N: usize>(
 /// the two chains' block-diagonal (upper-triangular) matrix and `gain` the stage's `K_k`
 /// (2×6, row major).
 #[inline]
-pub fn costate_step<T: Real>(
+fn costate_step<T: Real>(
     a: &[[T; 3]; 3],
     p_next: &[T; NX],
     ell: &[T; NX],
