@@ -25,6 +25,7 @@ pub mod predict;
 pub mod problem;
 pub mod real;
 pub mod riccati;
+pub mod solver;
 pub mod status;
 
 pub use admm::{Admm, References, Settings, StepOutput};

@@ -1,0 +1,206 @@
+//! Small dense kernels for the stage problems of the active-set solve: a Cholesky inverse of
+//! an M×M block (M ≤ 4 inputs, or as many stage constraints), and the products with the
+//! chains' block-diagonal transition matrix `A` and input matrix `B`.
+//!
+//! A block state is a stack of triple integrators ("chains"): chain m holds states
+//! `3m..3m+3` and is driven by input m, so `A = diag(A_c, …)` with the chain's upper-triangular
+//! `A_c`, and column m of `B` is the chain's `b` in rows `3m..3m+3`. The products below use
+//! that structure instead of dense matrices.
+
+use crate::real::Real;
+
+/// The chain's transition matrix `A_c` (upper triangular) and input vector `b`.
+#[derive(Clone, Copy, Debug)]
+pub struct ChainModel<T> {
+    /// `A_c`, row major.
+    pub a: [[T; 3]; 3],
+    /// `b`.
+    pub b: [T; 3],
+}
+
+impl<T: Real> ChainModel<T> {
+    /// `A x` for a block state of `S / 3` chains.
+    #[inline]
+    pub fn a_x<const S: usize>(&self, x: &[T; S]) -> [T; S] {
+        let a = &self.a;
+        let mut out = [T::ZERO; S];
+        for c in 0..S / 3 {
+            let o = 3 * c;
+            out[o] = a[0][0] * x[o] + a[0][1] * x[o + 1] + a[0][2] * x[o + 2];
+            out[o + 1] = a[1][1] * x[o + 1] + a[1][2] * x[o + 2];
+            out[o + 2] = a[2][2] * x[o + 2];
+        }
+        out
+    }
+
+    /// `A x + B u`.
+    #[inline]
+    pub fn step<const S: usize, const M: usize>(&self, x: &[T; S], u: &[T; M]) -> [T; S] {
+        let mut out = self.a_x(x);
+        for (m, um) in u.iter().enumerate() {
+            for l in 0..3 {
+                out[3 * m + l] += self.b[l] * *um;
+            }
+        }
+        out
+    }
+
+    /// `φ A`: a functional on the next state as a functional on this one.
+    #[inline]
+    pub fn phi_a<const S: usize>(&self, phi: &[T; S]) -> [T; S] {
+        let a = &self.a;
+        let mut out = [T::ZERO; S];
+        for c in 0..S / 3 {
+            let o = 3 * c;
+            out[o] = phi[o] * a[0][0];
+            out[o + 1] = phi[o] * a[0][1] + phi[o + 1] * a[1][1];
+            out[o + 2] = phi[o] * a[0][2] + phi[o + 1] * a[1][2] + phi[o + 2] * a[2][2];
+        }
+        out
+    }
+
+    /// `φ B`: how each input moves the functional.
+    #[inline]
+    pub fn phi_b<const S: usize, const M: usize>(&self, phi: &[T; S]) -> [T; M] {
+        let b = &self.b;
+        core::array::from_fn(|m| b[0] * phi[3 * m] + b[1] * phi[3 * m + 1] + b[2] * phi[3 * m + 2])
+    }
+
+    /// `Aᵀ P A` for a symmetric `P` (both triangles written).
+    pub fn at_p_a<const S: usize>(&self, p: &[[T; S]; S]) -> [[T; S]; S] {
+        // Rows of P A are the rows of P mapped by φ ↦ φ A; then Aᵀ(PA) = ((PA)ᵀ A)ᵀ, and
+        // (PA)ᵀ A's rows are the columns of PA mapped the same way.
+        let pa: [[T; S]; S] = core::array::from_fn(|i| self.phi_a(&p[i]));
+        let mut out = [[T::ZERO; S]; S];
+        for j in 0..S {
+            let col: [T; S] = core::array::from_fn(|i| pa[i][j]);
+            let mapped = self.phi_a(&col);
+            for i in 0..S {
+                out[i][j] = mapped[i];
+            }
+        }
+        out
+    }
+
+    /// `P B` (S×M) for a symmetric `P`.
+    pub fn p_b<const S: usize, const M: usize>(&self, p: &[[T; S]; S]) -> [[T; M]; S] {
+        core::array::from_fn(|i| self.phi_b(&p[i]))
+    }
+}
+
+/// `a·b`.
+#[inline]
+pub fn dot<T: Real, const S: usize>(a: &[T; S], b: &[T; S]) -> T {
+    let mut s = T::ZERO;
+    for i in 0..S {
+        s += a[i] * b[i];
+    }
+    s
+}
+
+/// The inverse of the leading `n×n` block of a symmetric positive definite matrix, by
+/// Cholesky; `None` if that block is not positive definite (or not finite).
+pub fn spd_inverse<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[T; M]; M]> {
+    let mut l = [[T::ZERO; M]; M];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = h[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if !(s > T::ZERO && s.is_finite()) {
+                    return None;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    let mut inv = [[T::ZERO; M]; M];
+    for col in 0..n {
+        // L y = e_col, then Lᵀ x = y.
+        let mut y = [T::ZERO; M];
+        for i in 0..n {
+            let mut s = if i == col { T::ONE } else { T::ZERO };
+            for k in 0..i {
+                s -= l[i][k] * y[k];
+            }
+            y[i] = s / l[i][i];
+        }
+        for i in (0..n).rev() {
+            let mut s = y[i];
+            for k in i + 1..n {
+                s -= l[k][i] * inv[k][col];
+            }
+            inv[i][col] = s / l[i][i];
+        }
+    }
+    Some(inv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spd_inverse_inverts() {
+        let h = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
+        let inv = spd_inverse(&h, 3).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let v: f64 = (0..3).map(|k| h[i][k] * inv[k][j]).sum();
+                assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14);
+            }
+        }
+        // Leading block only; the rest stays zero.
+        let inv2 = spd_inverse(&h, 2).unwrap();
+        assert!((inv2[0][0] - 3.0 / 11.0).abs() < 1e-15 && inv2[2][2] == 0.0);
+        assert!(spd_inverse(&[[1.0, 2.0], [2.0, 1.0]], 2).is_none());
+    }
+
+    #[test]
+    fn structured_products_match_dense() {
+        let dt = 0.01f64;
+        let m = ChainModel {
+            a: [[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]],
+            b: [dt * dt * dt / 6.0, dt * dt / 2.0, dt],
+        };
+        let mut a = [[0.0; 6]; 6];
+        let mut b = [[0.0; 2]; 6];
+        for c in 0..2 {
+            for i in 0..3 {
+                for j in 0..3 {
+                    a[3 * c + i][3 * c + j] = m.a[i][j];
+                }
+                b[3 * c + i][c] = m.b[i];
+            }
+        }
+        let p: [[f64; 6]; 6] =
+            core::array::from_fn(|i| core::array::from_fn(|j| 1.0 / (1.0 + i as f64 + j as f64)));
+        let apa = m.at_p_a(&p);
+        for i in 0..6 {
+            for j in 0..6 {
+                let mut v = 0.0;
+                for k in 0..6 {
+                    for l in 0..6 {
+                        v += a[k][i] * p[k][l] * a[l][j];
+                    }
+                }
+                assert!((apa[i][j] - v).abs() < 1e-12);
+            }
+        }
+        let phi = [0.3, -1.0, 2.0, 0.5, 0.1, -0.7];
+        let pa = m.phi_a(&phi);
+        let pb: [f64; 2] = m.phi_b(&phi);
+        for j in 0..6 {
+            let v: f64 = (0..6).map(|k| phi[k] * a[k][j]).sum();
+            assert!((pa[j] - v).abs() < 1e-15);
+        }
+        for c in 0..2 {
+            let v: f64 = (0..6).map(|k| phi[k] * b[k][c]).sum();
+            assert!((pb[c] - v).abs() < 1e-15);
+        }
+    }
+}

@@ -1,0 +1,814 @@
+//! The exact solution on a working set: an LQ problem with equality constraints on the
+//! states, solved by a Riccati recursion that eliminates them stage by stage.
+//!
+//! The problem of one block of chains (one axis: S = 6, M = 2; both axes: S = 12, M = 4) is
+//!
+//! ```text
+//! minimise   Σ_k  ½ x_{k+1}ᵀ Q_k x_{k+1} + q_kᵀ x_{k+1} + ½ u_kᵀ R u_k
+//! subject to x_{k+1} = A x_k + B u_k,   x_0 given,   Φ_k x_{k+1} = d_k   (the working set)
+//! ```
+//!
+//! Going backward with the cost-to-go `W_{k+1}(x) = ½xᵀPx + pᵀx` (stage cost of x_{k+1}
+//! included), stage k minimises `½uᵀRu + W_{k+1}(Ax + Bu)` subject to its equalities on
+//! x_{k+1}: the working set's rows at stage k and the *constraint-to-go* Γ_{k+1} that later
+//! stages could not meet with their own inputs (Laine and Tomlin 2019). Their input parts
+//! `E = Φ B` are orthonormalised with pivoting: the rows with an independent input part
+//! (the pivots, at most M) fix inputs at this stage; the rest have no input part left and
+//! are constraints on x_k, `Γ_k = Ψ A`, passed on to stage k − 1. With
+//! `H = R + BᵀPB`, `G = BᵀPA`, `h = Bᵀp` and the pivots `E u = e − F x` (F = ΠA):
+//!
+//! ```text
+//! ν   = S_E⁻¹ (D x + δ),             S_E = E H⁻¹ Eᵀ,   D = F − E H⁻¹ G,   δ = −E H⁻¹ h − e
+//! u   = K x + κ,                     K = −H⁻¹ (G + Eᵀ N_ν),   κ = −H⁻¹ (h + Eᵀ n_ν)
+//! P'  = AᵀPA + GᵀK + FᵀN_ν,          p' = Aᵀp + Gᵀκ + Fᵀn_ν
+//! ```
+//!
+//! with `ν = N_ν x + n_ν` the multipliers of the pivots. Every operation is a small dense
+//! product, a Cholesky of H (M×M) or of S_E (at most M×M) and no penalty, so it holds in
+//! f32 as in f64. Γ_0 must hold at the measured state, or the working set is infeasible.
+//!
+//! Multipliers of the working set's own rows follow from the pivots' ν by the same
+//! elimination run forward: each stage's rows and carried constraints are combinations of
+//! its pivots and remainders (the remainders' multipliers being those of Γ_k, found at
+//! stage k − 1), so `(μ, η_{k+1}) = Cᵀ (ν_k, η_k)` with C the stage's elimination
+//! coefficients and η_0 = 0.
+
+use super::dense::{dot, spd_inverse, ChainModel};
+use crate::real::Real;
+
+/// One equality of a stage, `φ·x_{k+1} = d`, on the block's next state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Equality<T, const S: usize> {
+    /// The functional φ.
+    pub phi: [T; S],
+    /// The target d.
+    pub d: T,
+}
+
+/// At most P equalities of one stage.
+#[derive(Clone, Copy, Debug)]
+pub struct Equalities<T, const S: usize, const P: usize> {
+    list: [Equality<T, S>; P],
+    len: usize,
+}
+
+impl<T: Real, const S: usize, const P: usize> Default for Equalities<T, S, P> {
+    fn default() -> Self {
+        Self {
+            list: [Equality {
+                phi: [T::ZERO; S],
+                d: T::ZERO,
+            }; P],
+            len: 0,
+        }
+    }
+}
+
+impl<T: Real, const S: usize, const P: usize> Equalities<T, S, P> {
+    /// Appends an equality; false if P are already held.
+    pub fn push(&mut self, e: Equality<T, S>) -> bool {
+        if self.len == P {
+            return false;
+        }
+        self.list[self.len] = e;
+        self.len += 1;
+        true
+    }
+
+    /// Empties the list.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// The equalities held.
+    pub fn as_slice(&self) -> &[Equality<T, S>] {
+        &self.list[..self.len]
+    }
+
+    /// How many are held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether none are held.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// Why a working set could not be solved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LqError {
+    /// `R + BᵀPB` or the pivots' `E H⁻¹ Eᵀ` lost positive definiteness (numerical).
+    NotPositiveDefinite,
+    /// More equalities meet at one stage than the workspace holds.
+    TooManyConstraints,
+    /// The equalities contradict each other, or the measured state.
+    Inconsistent,
+    /// A value became NaN or infinite.
+    NonFinite,
+}
+
+/// Relative tolerances of the elimination (documented defaults in
+/// [`Tolerances::for_precision`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances<T> {
+    /// A row whose input part cancels below this fraction of its own is a remainder.
+    pub rank: T,
+    /// A row that cancels below this fraction of its own norm is dependent (dropped if its
+    /// target cancels too, else the set is inconsistent).
+    pub dependent: T,
+    /// A dependent row's target, or Γ_0 at the measured state, must vanish to this fraction
+    /// of the values that made it.
+    pub consistent: T,
+}
+
+impl<T: Real> Tolerances<T> {
+    /// 1e-9 / 1e-9 / 1e-8 where `T` resolves 1 + 1e-10 (f64); 1e-4 / 1e-4 / 1e-3 in f32.
+    pub fn for_precision() -> Self {
+        if T::ONE + T::of(1e-10) != T::ONE {
+            Self {
+                rank: T::of(1e-9),
+                dependent: T::of(1e-9),
+                consistent: T::of(1e-8),
+            }
+        } else {
+            Self {
+                rank: T::of(1e-4),
+                dependent: T::of(1e-4),
+                consistent: T::of(1e-3),
+            }
+        }
+    }
+}
+
+/// What the backward pass keeps of one stage.
+#[derive(Clone, Copy, Debug)]
+struct Stage<T, const S: usize, const M: usize, const P: usize> {
+    /// Feedback `K` (M×S) and feed-forward `κ`.
+    gain: [[T; S]; M],
+    ff: [T; M],
+    /// The pivots' multipliers `ν = N_ν x + n_ν` (first `pivots` rows).
+    nu_gain: [[T; S]; M],
+    nu_ff: [T; M],
+    pivots: usize,
+    remainders: usize,
+    originals: usize,
+    carried: usize,
+    /// Final rows (pivots, then remainders) as combinations of the combined rows (the stage's
+    /// own, then the carried ones).
+    coef: [[T; P]; P],
+}
+
+impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<T, S, M, P> {
+    fn default() -> Self {
+        Self {
+            gain: [[T::ZERO; S]; M],
+            ff: [T::ZERO; M],
+            nu_gain: [[T::ZERO; S]; M],
+            nu_ff: [T::ZERO; M],
+            pivots: 0,
+            remainders: 0,
+            originals: 0,
+            carried: 0,
+            coef: [[T::ZERO; P]; P],
+        }
+    }
+}
+
+/// The solver's workspace for horizon N and a block of S states, M inputs and at most P
+/// equalities per stage; the solution after [`EqualityLq::solve`].
+#[derive(Clone, Debug)]
+pub struct EqualityLq<T, const N: usize, const S: usize, const M: usize, const P: usize> {
+    stages: [Stage<T, S, M, P>; N],
+    gamma0: Equalities<T, S, P>,
+    pivot_nu: [[T; M]; N],
+    /// Inputs u_k.
+    pub u: [[T; M]; N],
+    /// States x_{k+1}.
+    pub x: [[T; S]; N],
+    /// Multipliers of each stage's own equalities, in the order given (`L = f + μ(φx − d)`).
+    pub mu: [[T; P]; N],
+}
+
+impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize> Default
+    for EqualityLq<T, N, S, M, P>
+{
+    fn default() -> Self {
+        Self {
+            stages: [Stage::default(); N],
+            gamma0: Equalities::default(),
+            pivot_nu: [[T::ZERO; M]; N],
+            u: [[T::ZERO; M]; N],
+            x: [[T::ZERO; S]; N],
+            mu: [[T::ZERO; P]; N],
+        }
+    }
+}
+
+fn norm<T: Real, const K: usize>(v: &[T; K]) -> T {
+    dot(v, v).sqrt()
+}
+
+impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
+    EqualityLq<T, N, S, M, P>
+{
+    /// The backward pass. `cost(k, Q, q)` adds the stage cost of x_{k+1} to `Q`, `q`;
+    /// `equalities(k, list)` fills stage k's equalities; `r` is the diagonal of R.
+    pub fn factor(
+        &mut self,
+        chain: &ChainModel<T>,
+        r: &[T; M],
+        tol: &Tolerances<T>,
+        mut cost: impl FnMut(usize, &mut [[T; S]; S], &mut [T; S]),
+        mut equalities: impl FnMut(usize, &mut Equalities<T, S, P>) -> bool,
+    ) -> Result<(), LqError> {
+        let mut pm = [[T::ZERO; S]; S];
+        let mut pv = [T::ZERO; S];
+        let mut carried: Equalities<T, S, P> = Equalities::default();
+        let mut own: Equalities<T, S, P> = Equalities::default();
+        for k in (0..N).rev() {
+            cost(k, &mut pm, &mut pv);
+            own.clear();
+            if !equalities(k, &mut own) {
+                return Err(LqError::TooManyConstraints);
+            }
+            let originals = own.len();
+            let p = originals + carried.len();
+            if p > P {
+                return Err(LqError::TooManyConstraints);
+            }
+            // The combined rows: the stage's own, then the carried constraint-to-go.
+            let mut phi = [[T::ZERO; S]; P];
+            let mut d = [T::ZERO; P];
+            for (i, e) in own.as_slice().iter().chain(carried.as_slice()).enumerate() {
+                phi[i] = e.phi;
+                d[i] = e.d;
+            }
+            let elim = eliminate::<T, S, M, P>(chain, &mut phi, &mut d, p, tol)?;
+
+            // The stage problem.
+            let pb: [[T; M]; S] = chain.p_b(&pm);
+            let mut h = [[T::ZERO; M]; M];
+            for m in 0..M {
+                let col: [T; S] = core::array::from_fn(|i| pb[i][m]);
+                let row: [T; M] = chain.phi_b(&col);
+                h[m] = row;
+                h[m][m] += r[m];
+            }
+            let g: [[T; S]; M] = core::array::from_fn(|m| {
+                let col: [T; S] = core::array::from_fn(|i| pb[i][m]);
+                chain.phi_a(&col)
+            });
+            let hv: [T; M] = chain.phi_b(&pv);
+            let hinv = spd_inverse(&h, M).ok_or(LqError::NotPositiveDefinite)?;
+            let mat_vec = |a: &[[T; M]; M], v: &[T; M]| -> [T; M] {
+                core::array::from_fn(|m| {
+                    let mut s = T::ZERO;
+                    for n in 0..M {
+                        s += a[m][n] * v[n];
+                    }
+                    s
+                })
+            };
+            let mut hig = [[T::ZERO; S]; M];
+            for m in 0..M {
+                for n in 0..M {
+                    for j in 0..S {
+                        hig[m][j] += hinv[m][n] * g[n][j];
+                    }
+                }
+            }
+            let hih = mat_vec(&hinv, &hv);
+            let st = &mut self.stages[k];
+            st.pivots = elim.pivots;
+            st.remainders = elim.remainders;
+            st.originals = originals;
+            st.carried = carried.len();
+            st.coef = elim.coef;
+            let q = elim.pivots;
+            let mut f = [[T::ZERO; S]; M];
+            let (mut nu_gain, mut nu_ff) = ([[T::ZERO; S]; M], [T::ZERO; M]);
+            let mut gain = [[T::ZERO; S]; M];
+            let mut ff = [T::ZERO; M];
+            for m in 0..M {
+                for j in 0..S {
+                    gain[m][j] = -hig[m][j];
+                }
+                ff[m] = -hih[m];
+            }
+            if q > 0 {
+                let e = &elim.e;
+                let mut se = [[T::ZERO; M]; M];
+                let mut hiet = [[T::ZERO; M]; M]; // H⁻¹Eᵀ, M×q
+                for i in 0..q {
+                    let col = mat_vec(&hinv, &e[i]);
+                    for m in 0..M {
+                        hiet[m][i] = col[m];
+                    }
+                }
+                for i in 0..q {
+                    for j in 0..q {
+                        let mut s = T::ZERO;
+                        for m in 0..M {
+                            s += e[i][m] * hiet[m][j];
+                        }
+                        se[i][j] = s;
+                    }
+                }
+                let seinv = spd_inverse(&se, q).ok_or(LqError::NotPositiveDefinite)?;
+                let mut dmat = [[T::ZERO; S]; M];
+                let mut dd = [T::ZERO; M];
+                for i in 0..q {
+                    f[i] = chain.phi_a(&phi[i]);
+                    let mut ehih = T::ZERO;
+                    for m in 0..M {
+                        ehih += e[i][m] * hih[m];
+                    }
+                    for j in 0..S {
+                        let mut ehig = T::ZERO;
+                        for m in 0..M {
+                            ehig += e[i][m] * hig[m][j];
+                        }
+                        dmat[i][j] = f[i][j] - ehig;
+                    }
+                    dd[i] = -ehih - d[i];
+                }
+                for i in 0..q {
+                    for j in 0..q {
+                        let s = seinv[i][j];
+                        for c in 0..S {
+                            nu_gain[i][c] += s * dmat[j][c];
+                        }
+                        nu_ff[i] += s * dd[j];
+                    }
+                }
+                for m in 0..M {
+                    for i in 0..q {
+                        let w = hiet[m][i];
+                        for j in 0..S {
+                            gain[m][j] -= w * nu_gain[i][j];
+                        }
+                        ff[m] -= w * nu_ff[i];
+                    }
+                }
+            }
+            st.gain = gain;
+            st.ff = ff;
+            st.nu_gain = nu_gain;
+            st.nu_ff = nu_ff;
+
+            // The cost-to-go of x_k: P' = AᵀPA + GᵀK + FᵀN_ν, p' = Aᵀp + Gᵀκ + Fᵀn_ν.
+            let apa = chain.at_p_a(&pm);
+            let mut next = apa;
+            for a in 0..S {
+                for b in 0..S {
+                    let mut v = T::ZERO;
+                    for m in 0..M {
+                        v += g[m][a] * gain[m][b];
+                    }
+                    for i in 0..q {
+                        v += f[i][a] * nu_gain[i][b];
+                    }
+                    next[a][b] += v;
+                }
+            }
+            let half = T::of(0.5);
+            for a in 0..S {
+                for b in a + 1..S {
+                    let v = half * (next[a][b] + next[b][a]);
+                    next[a][b] = v;
+                    next[b][a] = v;
+                }
+            }
+            let mut pnext = chain.phi_a(&pv);
+            for a in 0..S {
+                for m in 0..M {
+                    pnext[a] += g[m][a] * ff[m];
+                }
+                for i in 0..q {
+                    pnext[a] += f[i][a] * nu_ff[i];
+                }
+            }
+            pm = next;
+            pv = pnext;
+            if !pv.iter().all(|v| v.is_finite()) {
+                return Err(LqError::NonFinite);
+            }
+            // The remainders, as constraints on x_k.
+            carried.clear();
+            for i in q..q + elim.remainders {
+                carried.push(Equality {
+                    phi: chain.phi_a(&phi[i]),
+                    d: d[i],
+                });
+            }
+        }
+        self.gamma0 = carried;
+        Ok(())
+    }
+
+    /// The forward pass from `x0`: inputs, states and the multipliers of every equality.
+    pub fn solve(
+        &mut self,
+        chain: &ChainModel<T>,
+        x0: &[T; S],
+        tol: &Tolerances<T>,
+    ) -> Result<(), LqError> {
+        for e in self.gamma0.as_slice() {
+            let mut scale = e.d.abs();
+            for (p, x) in e.phi.iter().zip(x0) {
+                scale += (*p * *x).abs();
+            }
+            if (dot(&e.phi, x0) - e.d).abs() > tol.consistent * scale {
+                return Err(LqError::Inconsistent);
+            }
+        }
+        let mut x = *x0;
+        for k in 0..N {
+            let st = &self.stages[k];
+            let u: [T; M] = core::array::from_fn(|m| dot(&st.gain[m], &x) + st.ff[m]);
+            for i in 0..st.pivots {
+                self.pivot_nu[k][i] = dot(&st.nu_gain[i], &x) + st.nu_ff[i];
+            }
+            x = chain.step(&x, &u);
+            self.u[k] = u;
+            self.x[k] = x;
+        }
+        if !self.x.iter().flatten().all(|v| v.is_finite()) {
+            return Err(LqError::NonFinite);
+        }
+        // Multipliers forward: (μ, η_{k+1}) = Cᵀ (ν_k, η_k), η_0 = 0.
+        let mut eta = [T::ZERO; P];
+        for k in 0..N {
+            let st = &self.stages[k];
+            let mut fin = [T::ZERO; P];
+            fin[..st.pivots].copy_from_slice(&self.pivot_nu[k][..st.pivots]);
+            fin[st.pivots..st.pivots + st.remainders].copy_from_slice(&eta[..st.remainders]);
+            let mut comb = [T::ZERO; P];
+            for (j, fj) in fin.iter().enumerate().take(st.pivots + st.remainders) {
+                for (i, ci) in comb.iter_mut().enumerate().take(st.originals + st.carried) {
+                    *ci += st.coef[j][i] * *fj;
+                }
+            }
+            self.mu[k] = [T::ZERO; P];
+            self.mu[k][..st.originals].copy_from_slice(&comb[..st.originals]);
+            eta = [T::ZERO; P];
+            eta[..st.carried].copy_from_slice(&comb[st.originals..st.originals + st.carried]);
+        }
+        Ok(())
+    }
+}
+
+/// The outcome of one stage's elimination: the first `pivots` rows of `phi`/`d` are the
+/// pivots (their orthonormal input parts in `e`), the next `remainders` rows constraints on
+/// the stage's state; `coef` maps each back to the combined rows.
+struct Elimination<T, const M: usize, const P: usize> {
+    pivots: usize,
+    remainders: usize,
+    e: [[T; M]; P],
+    coef: [[T; P]; P],
+}
+
+/// Orthonormalises the input parts of the `p` combined rows with pivoting (modified
+/// Gram–Schmidt), reordering `phi` and `d` into pivots, then remainders; dependent rows are
+/// dropped (or the set is inconsistent).
+fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
+    chain: &ChainModel<T>,
+    phi: &mut [[T; S]; P],
+    d: &mut [T; P],
+    p: usize,
+    tol: &Tolerances<T>,
+) -> Result<Elimination<T, M, P>, LqError> {
+    let mut e = [[T::ZERO; M]; P];
+    let mut coef = [[T::ZERO; P]; P];
+    let mut e_ref = [T::ZERO; P];
+    let mut phi_ref = [T::ZERO; P];
+    let mut d_ref = [T::ZERO; P];
+    for i in 0..p {
+        e[i] = chain.phi_b(&phi[i]);
+        e_ref[i] = norm(&e[i]);
+        phi_ref[i] = norm(&phi[i]);
+        d_ref[i] = d[i].abs();
+        coef[i][i] = T::ONE;
+    }
+    let mut is_pivot = [false; P];
+    let mut order = [0usize; P];
+    let mut pivots = 0;
+    while pivots < M {
+        let mut best = None;
+        let mut best_score = T::ZERO;
+        for i in 0..p {
+            if is_pivot[i] {
+                continue;
+            }
+            let en = norm(&e[i]);
+            let pn = norm(&phi[i]);
+            if !(en > tol.rank * e_ref[i]) || !(pn > T::ZERO) {
+                continue;
+            }
+            let score = en / pn;
+            if score > best_score {
+                best_score = score;
+                best = Some(i);
+            }
+        }
+        let Some(i) = best else {
+            break;
+        };
+        let s = T::ONE / norm(&e[i]);
+        for v in phi[i].iter_mut() {
+            *v *= s;
+        }
+        d[i] *= s;
+        d_ref[i] *= s;
+        for v in e[i].iter_mut() {
+            *v *= s;
+        }
+        for v in coef[i].iter_mut() {
+            *v *= s;
+        }
+        let (pi, di, ei, ci, dri) = (phi[i], d[i], e[i], coef[i], d_ref[i]);
+        for j in 0..p {
+            if j == i || is_pivot[j] {
+                continue;
+            }
+            let f = dot(&e[j], &ei);
+            for c in 0..S {
+                phi[j][c] -= f * pi[c];
+            }
+            d[j] -= f * di;
+            d_ref[j] += f.abs() * dri;
+            for m in 0..M {
+                e[j][m] -= f * ei[m];
+            }
+            for c in 0..P {
+                coef[j][c] -= f * ci[c];
+            }
+        }
+        is_pivot[i] = true;
+        order[pivots] = i;
+        pivots += 1;
+    }
+    let mut remainders = 0;
+    for i in 0..p {
+        if is_pivot[i] {
+            continue;
+        }
+        if norm(&phi[i]) <= tol.dependent * phi_ref[i] {
+            // Dependent on the others: harmless if its target is too.
+            if d[i].abs() > tol.consistent * d_ref[i].max(T::of(1e-30)) {
+                return Err(LqError::Inconsistent);
+            }
+            continue;
+        }
+        order[pivots + remainders] = i;
+        remainders += 1;
+    }
+    // Reorder into pivots, then remainders.
+    let (phi0, d0, e0, coef0) = (*phi, *d, e, coef);
+    let mut out_e = [[T::ZERO; M]; P];
+    let mut out_coef = [[T::ZERO; P]; P];
+    for (slot, &i) in order.iter().enumerate().take(pivots + remainders) {
+        phi[slot] = phi0[i];
+        d[slot] = d0[i];
+        out_e[slot] = e0[i];
+        out_coef[slot] = coef0[i];
+    }
+    Ok(Elimination {
+        pivots,
+        remainders,
+        e: out_e,
+        coef: out_coef,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::vec;
+    use std::vec::Vec;
+
+    const N: usize = 6;
+    const S: usize = 6;
+    const M: usize = 2;
+
+    fn chain() -> ChainModel<f64> {
+        let dt = 0.1;
+        ChainModel {
+            a: [[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]],
+            b: [dt * dt * dt / 6.0, dt * dt / 2.0, dt],
+        }
+    }
+
+    fn q_mat(k: usize) -> ([[f64; S]; S], [f64; S]) {
+        let mut q = [[0.0; S]; S];
+        let mut l = [0.0; S];
+        for i in 0..S {
+            q[i][i] = 1.0 + 0.1 * i as f64;
+            l[i] = 0.3 * (k as f64 - 2.0) + 0.05 * i as f64;
+        }
+        q[2][3] = 0.4;
+        q[3][2] = 0.4;
+        (q, l)
+    }
+
+    /// Gaussian elimination with partial pivoting (test only).
+    fn dense_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
+        let n = b.len();
+        for c in 0..n {
+            let p = (c..n)
+                .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
+                .unwrap();
+            a.swap(c, p);
+            b.swap(c, p);
+            for r in c + 1..n {
+                let f = a[r][c] / a[c][c];
+                for j in c..n {
+                    a[r][j] -= f * a[c][j];
+                }
+                b[r] -= f * b[c];
+            }
+        }
+        let mut x = vec![0.0; n];
+        for r in (0..n).rev() {
+            let s: f64 = (r + 1..n).map(|j| a[r][j] * x[j]).sum();
+            x[r] = (b[r] - s) / a[r][r];
+        }
+        x
+    }
+
+    /// States x_1..x_N of the inputs, as affine maps: x_{k+1} = F_k x0 + Σ G_kj u_j.
+    fn simulate(c: &ChainModel<f64>, x0: &[f64; S], u: &[f64]) -> Vec<[f64; S]> {
+        let mut x = *x0;
+        (0..N)
+            .map(|k| {
+                x = c.step(&x, &[u[2 * k], u[2 * k + 1]]);
+                x
+            })
+            .collect()
+    }
+
+    fn check(cons: &[(usize, [f64; S], f64)]) {
+        let c = chain();
+        let r = [0.02, 0.05];
+        let x0 = [0.1, -0.2, 0.3, 0.05, 0.01, -0.02];
+        let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
+        let tol = Tolerances::for_precision();
+        lq.factor(
+            &c,
+            &r,
+            &tol,
+            |k, qm, qv| {
+                let (q, l) = q_mat(k);
+                for i in 0..S {
+                    for j in 0..S {
+                        qm[i][j] += q[i][j];
+                    }
+                    qv[i] += l[i];
+                }
+            },
+            |k, list| {
+                cons.iter()
+                    .filter(|(s, _, _)| *s == k)
+                    .all(|(_, phi, d)| list.push(Equality { phi: *phi, d: *d }))
+            },
+        )
+        .unwrap();
+        lq.solve(&c, &x0, &tol).unwrap();
+
+        // The dense KKT system over U = (u_0, …, u_{N−1}).
+        let nu = M * N;
+        let base = simulate(&c, &x0, &vec![0.0; nu]);
+        let cols: Vec<Vec<[f64; S]>> = (0..nu)
+            .map(|j| {
+                let mut e = vec![0.0; nu];
+                e[j] = 1.0;
+                let xs = simulate(&c, &[0.0; S], &e);
+                xs
+            })
+            .collect();
+        let nc = cons.len();
+        let dim = nu + nc;
+        let mut kkt = vec![vec![0.0; dim]; dim];
+        let mut rhs = vec![0.0; dim];
+        for k in 0..N {
+            let (q, l) = q_mat(k);
+            for a in 0..nu {
+                for b in 0..nu {
+                    let mut v = 0.0;
+                    for i in 0..S {
+                        for j in 0..S {
+                            v += cols[a][k][i] * q[i][j] * cols[b][k][j];
+                        }
+                    }
+                    kkt[a][b] += v;
+                }
+                let mut g = 0.0;
+                for i in 0..S {
+                    let qx: f64 = (0..S).map(|j| q[i][j] * base[k][j]).sum();
+                    g += cols[a][k][i] * (qx + l[i]);
+                }
+                rhs[a] -= g;
+            }
+        }
+        for a in 0..nu {
+            kkt[a][a] += r[a % M];
+        }
+        for (ci, (k, phi, d)) in cons.iter().enumerate() {
+            for a in 0..nu {
+                let v = dot(phi, &cols[a][*k]);
+                kkt[nu + ci][a] = v;
+                kkt[a][nu + ci] = v;
+            }
+            rhs[nu + ci] = d - dot(phi, &base[*k]);
+        }
+        let sol = dense_solve(kkt, rhs);
+        for k in 0..N {
+            for m in 0..M {
+                let (a, b) = (lq.u[k][m], sol[M * k + m]);
+                assert!(
+                    (a - b).abs() < 1e-7 * (1.0 + b.abs()),
+                    "u[{k}][{m}] {a} vs {b}"
+                );
+            }
+        }
+        let mut seen = [0usize; N];
+        for (ci, (k, _, _)) in cons.iter().enumerate() {
+            let (a, b) = (lq.mu[*k][seen[*k]], sol[nu + ci]);
+            seen[*k] += 1;
+            assert!(
+                (a - b).abs() < 1e-6 * (1.0 + b.abs()),
+                "mu {ci}: {a} vs {b}"
+            );
+        }
+    }
+
+    fn row(chain: usize, c: [f64; 3]) -> [f64; S] {
+        let mut phi = [0.0; S];
+        phi[3 * chain..3 * chain + 3].copy_from_slice(&c);
+        phi
+    }
+
+    #[test]
+    fn matches_dense_kkt_unconstrained_and_one_row_per_chain() {
+        check(&[]);
+        check(&[
+            (1, row(1, [0.0, 1.0, 0.0]), 0.05),
+            (2, row(1, [0.0, 1.0, 0.0]), 0.05),
+            (3, row(0, [1.0, 2.5, 1.4]), 0.4),
+        ]);
+    }
+
+    #[test]
+    fn matches_dense_kkt_with_constraint_to_go() {
+        // Two rows of one chain at one stage (θ and θ_brk), and three at the last stage:
+        // the inputs of one stage cannot meet them, so they are carried backward.
+        check(&[
+            (3, row(1, [1.0, 0.0, 0.0]), 0.02),
+            (3, row(1, [1.0, 0.5, 0.05]), 0.03),
+            (5, row(0, [1.0, 0.0, 0.0]), 0.1),
+            (5, row(0, [0.0, 1.0, 0.0]), 0.0),
+            (5, row(0, [0.0, 0.0, 1.0]), 0.0),
+        ]);
+    }
+
+    #[test]
+    fn coupled_functional_and_dependent_rows() {
+        // A functional over both chains, and a row repeated (dependent, consistent).
+        let mut both = row(0, [1.0, 0.3, 0.0]);
+        both[3] = 0.5;
+        check(&[(2, both, 0.1), (4, row(1, [0.0, 1.0, 0.0]), -0.01)]);
+        let c = chain();
+        let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
+        let tol = Tolerances::for_precision();
+        let rows = [row(1, [0.0, 1.0, 0.0]), row(1, [0.0, 1.0, 0.0])];
+        let ok = lq.factor(
+            &c,
+            &[0.02, 0.05],
+            &tol,
+            |_, qm, _| (0..S).for_each(|i| qm[i][i] += 1.0),
+            |k, list| {
+                k != 2
+                    || rows
+                        .iter()
+                        .all(|phi| list.push(Equality { phi: *phi, d: 0.01 }))
+            },
+        );
+        assert!(ok.is_ok());
+        let bad = lq.factor(
+            &c,
+            &[0.02, 0.05],
+            &tol,
+            |_, qm, _| (0..S).for_each(|i| qm[i][i] += 1.0),
+            |k, list| {
+                k != 2
+                    || rows
+                        .iter()
+                        .zip([0.01, 0.02])
+                        .all(|(phi, d)| list.push(Equality { phi: *phi, d }))
+            },
+        );
+        assert_eq!(bad, Err(LqError::Inconsistent));
+    }
+}

@@ -1,0 +1,3 @@
+//! The online solver.
+pub mod dense;
+pub mod equality_lq;
