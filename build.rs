@@ -72,6 +72,7 @@ fn main() {
         .map(|(algorithm, data)| ModuleSpec {
             algorithm: *algorithm,
             data,
+            table: None,
         })
         .collect();
     let header = format!(
@@ -80,7 +81,7 @@ fn main() {
         tuning.hash()
     );
     let settings = EmitSettings {
-        app_dispatch: true,
+        dispatch: true,
         ..EmitSettings::default()
     };
     let emitted = match emit::emit(&specs, &header, &settings) {

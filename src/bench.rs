@@ -329,7 +329,7 @@ pub fn bench_sequence(
                 fails += 1;
             }
             let qp = form.condensed(input);
-            let z = crate::export::full_solution(&form, input, &s.plan);
+            let z = crate::export::full_solution(&form, input, solver.plan());
             gap = gap.max(gap_of(&qp, &z, b));
             viol = viol.max(qp.max_violation(&z));
         }

@@ -1,13 +1,14 @@
 //! The generated solver as the application drives it: one object per (algorithm, horizon),
 //! fed the same [`StepInput`] as the reference path.
 //!
-//! The runtime solver is sized at compile time (`Admm<f64, N>`); this module hides N behind a
-//! trait object so the simulation loop can pick a horizon at run time.
+//! The runtime solver is sized at compile time (`Solver<f64, N>`); this module hides N behind
+//! a trait object so the simulation loop can pick a horizon at run time.
 
 use mca_codegen::kkt::{KktSettings, ProblemData};
 use mca_codegen::{Formulation, StepInput};
-use mca_runtime::admm::{Admm, References, Settings};
 use mca_runtime::problem::Problem;
+use mca_runtime::solver::{References, Settings, Solver, StepStats};
+use mca_runtime::table::Table;
 use mca_runtime::StepStatus;
 
 /// One step of the online solver, in the application's terms.
@@ -15,30 +16,33 @@ use mca_runtime::StepStatus;
 pub struct OnlineStep {
     /// The command per axis `[j, j_ang]`.
     pub command: [[f64; 2]; 2],
-    /// The whole plan in the condensed variable order of [`Formulation`] (inputs only).
-    pub plan: Vec<f64>,
     /// Status.
     pub status: StepStatus,
-    /// Iterations.
+    /// Plan solves (factorizations) plus ADMM iterations: the step's units of work.
     pub iterations: u32,
-    /// Whether the step's solution is the polished one.
-    pub polished: bool,
+    /// What the step did.
+    pub stats: StepStats,
 }
 
 /// A horizon-erased online solver.
 pub trait OnlineSolver: Send {
     /// Solves one step.
     fn step(&mut self, input: &StepInput) -> OnlineStep;
+    /// The last step's plan (inputs only) in the condensed variable order of [`Formulation`].
+    fn plan(&self) -> &[f64];
     /// Forgets the warm start.
     fn reset(&mut self);
 }
 
-struct Sized<const N: usize> {
-    admm: Admm<'static, f64, N>,
+/// The runtime solver of one horizon, with its reference buffer and plan buffer (both
+/// allocated once, so a step allocates nothing).
+struct FixedHorizon<const N: usize> {
+    solver: Solver<'static, f64, N>,
     refs: Box<References<f64, N>>,
+    plan: Vec<f64>,
 }
 
-impl<const N: usize> OnlineSolver for Sized<N> {
+impl<const N: usize> OnlineSolver for FixedHorizon<N> {
     fn step(&mut self, input: &StepInput) -> OnlineStep {
         for ax in 0..2 {
             let p = &input.preview[ax];
@@ -49,36 +53,47 @@ impl<const N: usize> OnlineSolver for Sized<N> {
                 self.refs.g[ax][k] = pick(&p.g, k);
             }
         }
-        let out = self.admm.step(&input.x0, &self.refs);
-        let plan = self
-            .admm
-            .plan()
-            .iter()
-            .flat_map(|ax| ax.iter().flatten().copied())
-            .collect();
+        let out = self.solver.step(&input.x0, &self.refs);
+        for (slot, v) in self.plan.iter_mut().zip(
+            self.solver
+                .inputs()
+                .iter()
+                .flat_map(|ax| ax.iter().flatten()),
+        ) {
+            *slot = *v;
+        }
         OnlineStep {
             command: out.command,
-            plan,
             status: out.status,
-            iterations: out.iterations,
-            polished: out.polished,
+            iterations: out.stats.refine.solves + out.stats.admm_iterations,
+            stats: out.stats,
         }
     }
 
+    fn plan(&self) -> &[f64] {
+        &self.plan
+    }
+
     fn reset(&mut self) {
-        self.admm.reset();
+        self.solver.reset();
     }
 }
 
-/// A boxed solver of horizon `N` for `problem` (`None` if the problem is not of horizon N).
+/// A boxed solver of horizon `N` for `problem` and, if given, its explicit table (`None` if
+/// the problem or the table does not fit horizon N).
 pub fn boxed<const N: usize>(
     problem: Problem<'static, f64>,
+    table: Option<Table<'static, f64>>,
     settings: Settings<f64>,
 ) -> Option<Box<dyn OnlineSolver>> {
-    let admm = Admm::<f64, N>::new(problem, settings).ok()?;
-    Some(Box::new(Sized {
-        admm,
+    let mut solver = Solver::<f64, N>::new(problem, settings).ok()?;
+    if let Some(table) = table {
+        solver = solver.with_table(table).ok()?;
+    }
+    Some(Box::new(FixedHorizon {
+        solver,
         refs: Box::default(),
+        plan: vec![0.0; 2 * 2 * N],
     }))
 }
 
@@ -91,7 +106,7 @@ pub fn for_problem(
     macro_rules! horizons {
         ($($n:literal),*) => {
             match problem.n {
-                $($n => boxed::<$n>(problem, settings),)*
+                $($n => boxed::<$n>(problem, None, settings),)*
                 _ => None,
             }
         };

@@ -13,9 +13,12 @@ use crate::preview::{self, Preview};
 use crate::reference_solver;
 use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
-use mca_codegen::tuning::SoftMode;
+use mca_codegen::tuning::{SoftMode, SolverMode};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
-use mca_runtime::admm::Settings;
+use mca_runtime::problem::{Problem, WithHorizon};
+use mca_runtime::solver::admm::AdmmSettings;
+use mca_runtime::solver::{Mode, Settings};
+use mca_runtime::table::Table;
 use mca_runtime::StepStatus;
 use std::time::Instant;
 
@@ -192,30 +195,39 @@ pub fn simulate_observed(
     }
 }
 
-/// The online settings of a run: the tuning's `generated_solver` table and the run's soft
-/// tilt-rate choice.
+/// The online settings of a run: the tuning's `generated_solver` table (the work budget from
+/// the step deadline) and the run's soft tilt-rate choice.
 pub fn online_settings(cfg: &SimConfig) -> Settings<f64> {
     let g = &cfg.tuning.generated_solver;
     Settings {
-        eps_prim: g.eps_prim,
-        eps_dual_abs: g.eps_dual_abs,
-        eps_dual_rel: g.eps_dual_rel,
-        max_iter: g.max_iter,
-        check_every: g.check_every,
-        alpha: g.alpha,
-        adapt_rho: true,
+        mode: match g.mode {
+            SolverMode::Hybrid => Mode::Hybrid,
+            SolverMode::Admm => Mode::Admm,
+        },
+        rounds: g.rounds,
+        work_budget: g.work_budget(cfg.tuning.deadline_us()),
         soft_tilt_rate: cfg.soft_tilt_rate(),
-        polish: g.polish,
+        admm: AdmmSettings {
+            eps_prim: g.eps_prim,
+            eps_dual_abs: g.eps_dual_abs,
+            eps_dual_rel: g.eps_dual_rel,
+            max_iter: g.max_iter,
+            check_every: g.check_every,
+            alpha: g.alpha,
+            adapt_rho: true,
+        },
+        refine_admm: g.polish,
+        ..Settings::default()
     }
 }
 
-/// The generated solver for a run's algorithm and horizon. The solvers are generated from
-/// `mca.toml` at build time; a run whose tuning differs from it in anything but the online
-/// settings and the scale would solve a different problem, so that is refused.
-pub fn generated_solver(cfg: &SimConfig) -> Result<Box<dyn OnlineSolver>, NotAvailable> {
-    let built = crate::generated::GENERATED;
+/// The generated solver of a run with explicit settings (for comparisons of modes).
+pub fn generated_solver_with(
+    cfg: &SimConfig,
+    settings: Settings<f64>,
+) -> Result<Box<dyn OnlineSolver>, NotAvailable> {
     let alg = cfg.algorithm.as_str();
-    if !built.contains(&(alg, cfg.horizon)) {
+    if !crate::generated::GENERATED.contains(&(alg, cfg.horizon)) {
         let horizons: Vec<String> = crate::generated::HORIZONS
             .iter()
             .map(|n| n.to_string())
@@ -235,8 +247,30 @@ pub fn generated_solver(cfg: &SimConfig) -> Result<Box<dyn OnlineSolver>, NotAva
                 .into(),
         ));
     }
-    crate::generated::solver(alg, cfg.horizon, online_settings(cfg))
+    crate::generated::with_horizon(alg, cfg.horizon, Build(settings))
+        .flatten()
         .ok_or_else(|| NotAvailable("--solver generated: the generated data is unreadable".into()))
+}
+
+/// The visitor that builds a boxed solver of the generated module's horizon.
+struct Build(Settings<f64>);
+
+impl WithHorizon<f64> for Build {
+    type Output = Option<Box<dyn OnlineSolver>>;
+    fn visit<const N: usize>(
+        self,
+        problem: Problem<'static, f64>,
+        table: Option<Table<'static, f64>>,
+    ) -> Self::Output {
+        crate::online::boxed::<N>(problem, table, self.0)
+    }
+}
+
+/// The generated solver for a run's algorithm and horizon. The solvers are generated from
+/// `mca.toml` at build time; a run whose tuning differs from it in anything but the online
+/// settings and the scale would solve a different problem, so that is refused.
+pub fn generated_solver(cfg: &SimConfig) -> Result<Box<dyn OnlineSolver>, NotAvailable> {
+    generated_solver_with(cfg, online_settings(cfg))
 }
 
 /// The tuning the solvers were generated from.
@@ -355,11 +389,11 @@ fn run<P: Plant>(
             status = step.status;
             iterations = step.iterations;
             max_slack = if form.soft_tilt_rate {
-                tilt_rate_excess(&form, &input, &step.plan)
+                tilt_rate_excess(&form, &input, solver.plan())
             } else {
                 0.0
             };
-            observer(&form, &input, &step.plan, solve_time_us, iterations);
+            observer(&form, &input, solver.plan(), solve_time_us, iterations);
         } else {
             let sol = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
             solve_time_us = started.elapsed().as_secs_f64() * 1e6;

@@ -10,6 +10,7 @@
 
 use crate::kkt::ProblemData;
 use crate::problem::Algorithm;
+use crate::table::TableData;
 use mca_runtime::problem::{ChainId, Target, ROWS};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
@@ -33,9 +34,10 @@ pub struct EmitSettings {
     /// A factor array with more values than this is emitted as an `include_bytes!` blob.
     /// Default 30 000 (N ≥ 45 at the default 9 ρ levels).
     pub blob_threshold: usize,
-    /// Also emit `solver()`, the application's horizon-erased constructor
-    /// (`crate::online::boxed`). Default false (a plain data module).
-    pub app_dispatch: bool,
+    /// Also emit `with_horizon()`, which calls a `mca_runtime::problem::WithHorizon` visitor
+    /// with the module of a run-time (algorithm, horizon). Default false (a plain data
+    /// module).
+    pub dispatch: bool,
 }
 
 impl Default for EmitSettings {
@@ -43,7 +45,7 @@ impl Default for EmitSettings {
         Self {
             float: FloatType::F64,
             blob_threshold: 30_000,
-            app_dispatch: false,
+            dispatch: false,
         }
     }
 }
@@ -55,6 +57,8 @@ pub struct ModuleSpec<'a> {
     pub algorithm: Algorithm,
     /// Its data.
     pub data: &'a ProblemData,
+    /// Its explicit table, if one is built.
+    pub table: Option<&'a TableData>,
 }
 
 /// The emitted source and the blobs it includes (file name in `OUT_DIR`, bytes).
@@ -234,6 +238,7 @@ fn module(
         (items, quote!(&FACTORS), None)
     };
 
+    let table_items = table_items(spec.table, n)?;
     let tokens = quote! {
         #[doc = #doc]
         pub mod #ident {
@@ -248,6 +253,8 @@ fn module(
             /// Relative ρ per stage and row.
             pub static RHO_SCALE: [[#ty; #rows_lit]; #n_lit] = [#(#scale),*];
             #factors_items
+
+            #table_items
 
             /// The runtime's view of this problem (`None` only if the factor blob is unreadable).
             pub fn problem() -> Option<Problem<'static, #ty>> {
@@ -271,6 +278,72 @@ fn module(
         }
     };
     Ok((tokens, blob))
+}
+
+/// The statics of a module's explicit table and its `table()` (which returns `None` when no
+/// table is built).
+fn table_items(table: Option<&TableData>, n: usize) -> Result<TokenStream, EmitError> {
+    let ty = float_type();
+    let Some(t) = table else {
+        return Ok(quote! {
+            /// The explicit table: none is built for this module.
+            pub fn table() -> Option<mca_runtime::table::Table<'static, #ty>> {
+                None
+            }
+        });
+    };
+    let n_lit = Literal::usize_unsuffixed(n);
+    let features = Literal::usize_unsuffixed(mca_runtime::table::FEATURES);
+    let scale = floats(&t.scale, "table scale")?;
+    let points = t
+        .points
+        .iter()
+        .map(|p| {
+            let v = floats(p, "table point")?;
+            Ok(quote!([#(#v),*]))
+        })
+        .collect::<Result<Vec<_>, EmitError>>()?;
+    let (np, nsets, nruns) = (
+        Literal::usize_unsuffixed(t.points.len()),
+        Literal::usize_unsuffixed(t.set_start.len()),
+        Literal::usize_unsuffixed(t.runs.len()),
+    );
+    let split = t.split.iter().map(|v| Literal::u8_unsuffixed(*v));
+    let set_of = t.set_of.iter().map(|v| Literal::u16_unsuffixed(*v));
+    let set_start = t.set_start.iter().map(|v| Literal::u32_unsuffixed(*v));
+    let runs = t.runs.iter().map(|v| Literal::u32_unsuffixed(*v));
+    let doc = format!(
+        " The explicit table: {} training points, {} distinct working sets, {} runs (tuning hash {:016x}).",
+        t.points.len(),
+        t.set_start.len().saturating_sub(1),
+        t.runs.len(),
+        t.problem_hash
+    );
+    Ok(quote! {
+        /// Training points' features, in k-d tree order.
+        pub static TABLE_POINTS: [[#ty; #features]; #np] = [#(#points),*];
+        /// Split dimension of each tree node.
+        pub static TABLE_SPLIT: [u8; #np] = [#(#split),*];
+        /// Working set of each point.
+        pub static TABLE_SET_OF: [u16; #np] = [#(#set_of),*];
+        /// Where each working set's runs start.
+        pub static TABLE_SET_START: [u32; #nsets] = [#(#set_start),*];
+        /// The runs (packed, see `mca_runtime::table`).
+        pub static TABLE_RUNS: [u32; #nruns] = [#(#runs),*];
+
+        #[doc = #doc]
+        pub fn table() -> Option<mca_runtime::table::Table<'static, #ty>> {
+            Some(mca_runtime::table::Table {
+                n: #n_lit,
+                scale: [#(#scale),*],
+                points: &TABLE_POINTS,
+                split: &TABLE_SPLIT,
+                set_of: &TABLE_SET_OF,
+                set_start: &TABLE_SET_START,
+                runs: &TABLE_RUNS,
+            })
+        }
+    })
 }
 
 /// Emits every module, the dispatch by (algorithm, horizon), and a header naming the tuning.
@@ -308,20 +381,20 @@ pub fn emit(
             pub struct Aligned<B: ?Sized>(pub B);
         }
     };
-    let dispatch = if settings.app_dispatch {
+    let dispatch = if settings.dispatch {
         let arms = specs.iter().map(|s| {
             let ident = format_ident!("{}", module_name(s.data.n, s.algorithm));
             let alg = s.algorithm.as_str();
             let n = Literal::usize_unsuffixed(s.data.n);
-            quote!((#alg, #n) => crate::online::boxed::<{ #ident::N }>(#ident::problem()?, settings),)
+            quote!((#alg, #n) => Some(visitor.visit::<{ #ident::N }>(#ident::problem()?, #ident::table())),)
         });
         quote! {
-            /// The online solver of `algorithm` at horizon `n`, if generated.
-            pub fn solver(
+            /// Calls `visitor` with the module of `algorithm` at horizon `n`, if generated.
+            pub fn with_horizon<V: mca_runtime::problem::WithHorizon<#ty>>(
                 algorithm: &str,
                 n: usize,
-                settings: mca_runtime::admm::Settings<#ty>,
-            ) -> Option<Box<dyn crate::online::OnlineSolver>> {
+                visitor: V,
+            ) -> Option<V::Output> {
                 match (algorithm, n) {
                     #(#arms)*
                     _ => None,

@@ -10,6 +10,7 @@
 //! - [`qp`]: the solver-neutral QP type.
 //! - [`emit`]: the generated solver modules as formatted Rust source.
 //! - [`kkt`]: the generated solver's data and its offline KKT factorizations.
+//! - [`table`]: explicit tables as files, their header and staleness.
 #![warn(missing_docs)]
 
 pub mod braking;
@@ -19,6 +20,7 @@ pub mod kkt;
 pub mod model;
 pub mod problem;
 pub mod qp;
+pub mod table;
 pub mod tuning;
 pub mod washout;
 

@@ -51,6 +51,10 @@ pub enum TuningError {
 pub struct Tuning {
     /// Sample time of the MPC and of the simulated plant, s. Default 0.01 (the paper's).
     pub dt: f64,
+    /// Deadline of one controller step, µs: a step whose solve takes longer is a deadline
+    /// miss, and the generated solver's work budget is derived from it. Default: dt (10 000 µs
+    /// at dt = 0.01 s).
+    pub deadline_us: Option<f64>,
     /// Prediction horizons (steps) to generate solvers for at build time.
     /// Default `[25, 30, 35, 40, 50, 100, 150]` (the paper's horizon study).
     pub horizons: Vec<usize>,
@@ -78,6 +82,7 @@ impl Default for Tuning {
     fn default() -> Self {
         Self {
             dt: 0.01,
+            deadline_us: None,
             horizons: vec![25, 30, 35, 40, 50, 100, 150],
             weights: Weights::default(),
             washout: Washout::default(),
@@ -333,50 +338,109 @@ impl Default for ReferenceSolver {
     }
 }
 
-/// Settings of the generated solver's online iteration (ADMM). The defaults are those of
-/// `mca_runtime::admm::Settings`.
+/// How the generated solver solves a step (the runtime's `mca_runtime::Mode`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverMode {
+    /// Candidates (the shifted working set, the explicit table's), the exact active-set
+    /// refinement, ADMM as the fallback.
+    #[default]
+    Hybrid,
+    /// ADMM from its own shifted iterate, its working set refined exactly where `polish`.
+    Admm,
+}
+
+/// Settings of the generated (online) solver. The defaults are the runtime's
+/// (`mca_runtime::Settings::default()` and its ADMM settings), read from there.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct GeneratedSolver {
-    /// Primal tolerance: how far a predicted quantity may lie outside its limit, in the
-    /// quantity's unit (rad/s, rad, m/s, m/s², m). Default 5e-6.
+    /// `hybrid` (candidates, exact refinement, ADMM fallback) or `admm`. Default `hybrid`.
+    pub mode: SolverMode,
+    /// Working-set rounds of one exact refinement at most. Default 12.
+    pub rounds: u32,
+    /// ADMM's primal tolerance: how far a predicted quantity may lie outside its limit, in
+    /// the quantity's unit (rad/s, rad, m/s, m/s², m). Default 5e-6.
     pub eps_prim: f64,
-    /// Absolute dual tolerance. Default 1e-8.
+    /// ADMM's absolute dual tolerance. Default 1e-8.
     pub eps_dual_abs: f64,
-    /// Relative dual tolerance. Default 3e-5.
+    /// ADMM's relative dual tolerance. Default 3e-5.
     pub eps_dual_rel: f64,
-    /// Hard iteration cap per step. Default 2000.
+    /// ADMM's hard iteration cap per step. Default 2000.
     pub max_iter: u32,
-    /// Residual check (and ρ adaptation) interval, iterations. Default 5.
+    /// ADMM's residual check (and ρ adaptation) interval, iterations. Default 5.
     pub check_every: u32,
-    /// Over-relaxation α, in (0, 2). Default 1.6.
+    /// ADMM's over-relaxation α, in (0, 2). Default 1.6.
     pub alpha: f64,
-    /// Polish on the active set ADMM finds (exact optimum when it verifies). Default true.
+    /// Refine ADMM's working set exactly (at ADMM iterations 1, 2, 4, …, 32 and at its
+    /// convergence), in the hybrid's fallback and in mode `admm`. Default true.
     pub polish: bool,
+    /// Share of the step deadline the solver's work budget may use. Default 0.8.
+    pub budget_share: f64,
+    /// The target's speed in work units per µs (a unit is one stage of a one-axis Riccati
+    /// factorization, `mca_runtime::solver::budget`). Default 2, below what `mca bench`
+    /// measures on the project's 2-core x86-64 machine (about 3).
+    pub units_per_us: f64,
 }
 
 impl Default for GeneratedSolver {
     fn default() -> Self {
+        let s = mca_runtime::Settings::<f64>::default();
         Self {
-            eps_prim: 5e-6,
-            eps_dual_abs: 1e-8,
-            eps_dual_rel: 3e-5,
-            max_iter: 2000,
-            check_every: 5,
-            alpha: 1.6,
-            polish: true,
+            mode: SolverMode::Hybrid,
+            rounds: s.rounds,
+            eps_prim: s.admm.eps_prim,
+            eps_dual_abs: s.admm.eps_dual_abs,
+            eps_dual_rel: s.admm.eps_dual_rel,
+            max_iter: s.admm.max_iter,
+            check_every: s.admm.check_every,
+            alpha: s.admm.alpha,
+            polish: s.refine_admm,
+            budget_share: 0.8,
+            units_per_us: 2.0,
+        }
+    }
+}
+
+impl GeneratedSolver {
+    /// The work budget per step for a deadline of `deadline_us`, in work units.
+    pub fn work_budget(&self, deadline_us: f64) -> u32 {
+        let units = deadline_us * self.budget_share * self.units_per_us;
+        if units >= u32::MAX as f64 {
+            u32::MAX
+        } else {
+            units.max(0.0) as u32
         }
     }
 }
 
 impl Tuning {
+    /// The step deadline in µs (`deadline_us`, else dt).
+    pub fn deadline_us(&self) -> f64 {
+        self.deadline_us.unwrap_or(self.dt * 1e6)
+    }
+
+    /// A stable 64-bit hash of what an explicit table depends on: the problem (dt, weights,
+    /// washout, limits, braking, the slack weight) and the references of its training drives
+    /// (the filter). Solver settings, scaling and the horizon list do not enter it.
+    pub fn problem_hash(&self) -> u64 {
+        let text = format!(
+            "{:?}{:?}{:?}{:?}{:?}{:?}{:?}",
+            self.dt,
+            self.weights,
+            self.washout,
+            self.limits,
+            self.braking,
+            self.soft_tilt_rate.w_delta,
+            self.filter
+        );
+        fnv1a(&text)
+    }
+
     /// A stable 64-bit hash of every setting (FNV-1a over the settings' debug form): names the
     /// tuning in generated code and table files, so stale output can be recognised.
     pub fn hash(&self) -> u64 {
-        let text = format!("{self:?}");
-        text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
-        })
+        fnv1a(&format!("{self:?}"))
     }
 
     /// Reads and validates a tuning file.
@@ -434,6 +498,9 @@ impl Tuning {
             }
         };
         positive("dt", self.dt)?;
+        if let Some(d) = self.deadline_us {
+            positive("deadline_us", d)?;
+        }
         if self.dt > 0.1 {
             return Err(err("dt", self.dt.to_string(), "must be at most 0.1 s"));
         }
@@ -542,6 +609,21 @@ impl Tuning {
                 "must be at least 1",
             ));
         }
+        if g.rounds == 0 {
+            return Err(err(
+                "generated_solver.rounds",
+                "0".into(),
+                "must be at least 1",
+            ));
+        }
+        if !(g.budget_share > 0.0 && g.budget_share <= 1.0) {
+            return Err(err(
+                "generated_solver.budget_share",
+                g.budget_share.to_string(),
+                "must be in (0, 1]",
+            ));
+        }
+        positive("generated_solver.units_per_us", g.units_per_us)?;
         if !(g.alpha > 0.0 && g.alpha < 2.0) {
             return Err(err(
                 "generated_solver.alpha",
@@ -551,6 +633,13 @@ impl Tuning {
         }
         Ok(())
     }
+}
+
+/// FNV-1a over the bytes of `text`.
+fn fnv1a(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 /// The dotted key (`table.key`) of the `key = value` line holding byte offset `pos`, if any.

@@ -9,10 +9,10 @@
 //! - plant: the exact triple integrators with `f = a + g·sin θ` (a series for sin, so no `libm`
 //!   call beyond the square root).
 
-use crate::admm::{Admm, References, StepOutput};
 use crate::model::GRAVITY;
 use crate::problem::{AXES, NU, NX};
 use crate::real::Real;
+use crate::solver::{References, Solver, StepOutput};
 
 /// What the demo loop needs besides the solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,7 +60,7 @@ fn sin<T: Real>(x: T) -> T {
 
 /// Runs the loop, calling `report` after every step. Never allocates.
 pub fn run<T: Real, const N: usize>(
-    solver: &mut Admm<'_, T, N>,
+    solver: &mut Solver<'_, T, N>,
     refs: &mut References<T, N>,
     cfg: &DemoConfig<T>,
     dt: T,

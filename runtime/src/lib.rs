@@ -3,12 +3,11 @@
 //! `#![no_std]`, no heap, generic over the float type ([`Real`]: `f64` on a host, `f32` on a
 //! Cortex-M). It holds the platform model every other part shares (the exact zero-order-hold
 //! discretisation of the paper's triple integrator), the data layout of a generated problem
-//! ([`problem::Problem`], filled in by `mca-codegen` and emitted as a `static`), and the online
-//! solver ([`admm::Admm`]) with its status.
-//!
-//! The solver is one mode behind [`admm::Admm::step`]: ADMM, with a [`polish`] that solves the
-//! problem exactly on the limits ADMM finds binding (f64). A warm start from an explicit table
-//! is a further mode that reads the same [`problem::Problem`].
+//! ([`problem::Problem`], filled in by `mca-codegen` and emitted as a `static`), the explicit
+//! table of optimal working sets ([`table::Table`], likewise), and the online solver
+//! ([`solver::Solver`]): candidates from the shifted previous step and the table, an exact
+//! active-set refinement on the Riccati structure in f32 or f64, ADMM as the fallback, a work
+//! budget, and a status on every step.
 #![no_std]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -16,20 +15,18 @@
 #[cfg(test)]
 extern crate std;
 
-pub mod admm;
 pub mod demo;
 pub mod model;
-#[cfg(feature = "polish")]
-pub mod polish;
 pub mod predict;
 pub mod problem;
 pub mod real;
 pub mod riccati;
 pub mod solver;
 pub mod status;
+pub mod table;
 
-pub use admm::{Admm, References, Settings, StepOutput};
 pub use model::{Chain, ChainState, GRAVITY};
 pub use problem::Problem;
 pub use real::Real;
+pub use solver::{Mode, References, Settings, Solver, StepOutput, StepStats};
 pub use status::StepStatus;

@@ -188,6 +188,8 @@ pub enum ProblemError {
         /// Found.
         found: usize,
     },
+    /// An explicit table's slices do not fit each other or the horizon.
+    Table,
 }
 
 impl core::fmt::Display for ProblemError {
@@ -202,14 +204,12 @@ impl core::fmt::Display for ProblemError {
             ProblemError::FactorLength { expected, found } => {
                 write!(f, "factors hold {found} values, expected {expected}")
             }
+            ProblemError::Table => write!(f, "the explicit table does not fit the problem"),
         }
     }
 }
 
-#[cfg(feature = "std")]
-extern crate std;
-#[cfg(feature = "std")]
-impl std::error::Error for ProblemError {}
+impl core::error::Error for ProblemError {}
 
 /// Values per stage of the Riccati factorization: `K_k` (2×6) and `H_k⁻¹` (2×2).
 pub const RICCATI_STAGE: usize = NU * NX + NU * NU;
@@ -255,4 +255,18 @@ impl<T: Real> Problem<'_, T> {
         let len = self.n * RICCATI_STAGE;
         self.factors.get(level * len..(level + 1) * len)
     }
+}
+
+/// What to do with a generated problem of horizon N: the generated code's `with_horizon`
+/// calls it with the module's N, its problem and its explicit table, so that a caller can
+/// build a solver of a horizon chosen at run time without the generated code naming it.
+pub trait WithHorizon<T> {
+    /// What the visit returns.
+    type Output;
+    /// Called with the generated module's horizon, problem and table (if any).
+    fn visit<const N: usize>(
+        self,
+        problem: Problem<'static, T>,
+        table: Option<crate::table::Table<'static, T>>,
+    ) -> Self::Output;
 }

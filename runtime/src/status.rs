@@ -5,23 +5,35 @@
 /// A step always returns a command; the status says how much to trust it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum StepStatus {
-    /// The solver met its tolerances: the command is the optimum's first move.
+    /// The optimum's first move: the plan passed the complete KKT check (hybrid), or met the
+    /// solver's own tolerances (ADMM alone, Clarabel).
     Solved,
-    /// The solver met relaxed tolerances only (e.g. Clarabel's `AlmostSolved`).
+    /// The solver met relaxed tolerances only: Clarabel's `AlmostSolved`, or the hybrid's
+    /// ADMM fallback at its own tolerances (primal 5e-6 in the rows' units by default) when
+    /// the exact check did not pass.
     SolvedInaccurate,
     /// Solved only after relaxing the tilt-rate bound (the hard problem was infeasible from
     /// the measured state).
     Relaxed,
-    /// The iteration cap was hit; the command is the best iterate, clamped to the limits.
+    /// The work budget (or an iteration cap) ran out before the optimum was verified, but a
+    /// plan that holds every limit over the horizon had been found: the command is its first
+    /// move (feasible, not proven optimal).
+    Suboptimal,
+    /// The work budget or the iteration cap ran out without a plan that holds every limit:
+    /// the command is the best iterate's first move, limited to the next state's limits.
     IterationCap,
-    /// The problem was infeasible from the measured state; the command is the fallback.
+    /// Even the next state cannot be kept within every limit from the measured state: the
+    /// command is the one that comes closest (each input at the middle of what its limits
+    /// allow where they cannot all hold).
     Infeasible,
-    /// The solver ran into numerical trouble; the command is the fallback.
+    /// The input (state or references) was not finite: the command is zero jerk limited to
+    /// the next state's limits (zero jerk if the state itself is not finite), and the next
+    /// step starts cold.
     NumericalTrouble,
 }
 
 impl StepStatus {
-    /// True when the command came from a converged solve (accurate, inaccurate or relaxed).
+    /// True when the command came from a converged solve (exact, inaccurate or relaxed).
     pub const fn is_solved(self) -> bool {
         matches!(
             self,
@@ -35,6 +47,7 @@ impl StepStatus {
             StepStatus::Solved => "solved",
             StepStatus::SolvedInaccurate => "solved_inaccurate",
             StepStatus::Relaxed => "relaxed",
+            StepStatus::Suboptimal => "suboptimal",
             StepStatus::IterationCap => "iteration_cap",
             StepStatus::Infeasible => "infeasible",
             StepStatus::NumericalTrouble => "numerical_trouble",

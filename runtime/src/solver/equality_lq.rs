@@ -155,8 +155,10 @@ struct Stage<T, const S: usize, const M: usize, const P: usize> {
     remainders: usize,
     originals: usize,
     carried: usize,
-    /// Final rows (pivots, then remainders) as combinations of the combined rows (the stage's
-    /// own, then the carried ones).
+    /// The final rows (pivots, then remainders), as indices into `coef`.
+    order: [usize; P],
+    /// Per combined row index: the final row it became, as a combination of the combined
+    /// rows (the stage's own, then the carried ones).
     coef: [[T; P]; P],
 }
 
@@ -171,6 +173,7 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<
             remainders: 0,
             originals: 0,
             carried: 0,
+            order: [0; P],
             coef: [[T::ZERO; P]; P],
         }
     }
@@ -245,7 +248,11 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 phi[i] = e.phi;
                 d[i] = e.d;
             }
-            let elim = eliminate::<T, S, M, P>(chain, &mut phi, &mut d, p, tol)?;
+            let mut e = [[T::ZERO; M]; P];
+            let st = &mut self.stages[k];
+            let elim =
+                eliminate::<T, S, M, P>(chain, &mut phi, &mut d, &mut e, &mut st.coef, p, tol)?;
+            let ord = elim.order;
 
             // The stage problem.
             let pb: [[T; M]; S] = chain.p_b(&pm);
@@ -285,7 +292,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             st.remainders = elim.remainders;
             st.originals = originals;
             st.carried = carried.len();
-            st.coef = elim.coef;
+            st.order = ord;
             let q = elim.pivots;
             let mut f = [[T::ZERO; S]; M];
             let (mut nu_gain, mut nu_ff) = ([[T::ZERO; S]; M], [T::ZERO; M]);
@@ -298,11 +305,10 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 ff[m] = -hih[m];
             }
             if q > 0 {
-                let e = &elim.e;
                 let mut se = [[T::ZERO; M]; M];
                 let mut hiet = [[T::ZERO; M]; M]; // H⁻¹Eᵀ, M×q
                 for i in 0..q {
-                    let col = mat_vec(&hinv, &e[i]);
+                    let col = mat_vec(&hinv, &e[ord[i]]);
                     for m in 0..M {
                         hiet[m][i] = col[m];
                     }
@@ -311,7 +317,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                     for j in 0..q {
                         let mut s = T::ZERO;
                         for m in 0..M {
-                            s += e[i][m] * hiet[m][j];
+                            s += e[ord[i]][m] * hiet[m][j];
                         }
                         se[i][j] = s;
                     }
@@ -320,19 +326,20 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 let mut dmat = [[T::ZERO; S]; M];
                 let mut dd = [T::ZERO; M];
                 for i in 0..q {
-                    f[i] = chain.phi_a(&phi[i]);
+                    let (oi, ei) = (ord[i], &e[ord[i]]);
+                    f[i] = chain.phi_a(&phi[oi]);
                     let mut ehih = T::ZERO;
                     for m in 0..M {
-                        ehih += e[i][m] * hih[m];
+                        ehih += ei[m] * hih[m];
                     }
                     for j in 0..S {
                         let mut ehig = T::ZERO;
                         for m in 0..M {
-                            ehig += e[i][m] * hig[m][j];
+                            ehig += ei[m] * hig[m][j];
                         }
                         dmat[i][j] = f[i][j] - ehig;
                     }
-                    dd[i] = -ehih - d[i];
+                    dd[i] = -ehih - d[oi];
                 }
                 for i in 0..q {
                     for j in 0..q {
@@ -397,7 +404,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             }
             // The remainders, as constraints on x_k.
             carried.clear();
-            for i in q..q + elim.remainders {
+            for &i in &ord[q..q + elim.remainders] {
                 carried.push(Equality {
                     phi: chain.phi_a(&phi[i]),
                     d: d[i],
@@ -447,8 +454,9 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             fin[st.pivots..st.pivots + st.remainders].copy_from_slice(&eta[..st.remainders]);
             let mut comb = [T::ZERO; P];
             for (j, fj) in fin.iter().enumerate().take(st.pivots + st.remainders) {
+                let row = &st.coef[st.order[j]];
                 for (i, ci) in comb.iter_mut().enumerate().take(st.originals + st.carried) {
-                    *ci += st.coef[j][i] * *fj;
+                    *ci += row[i] * *fj;
                 }
             }
             self.mu[k] = [T::ZERO; P];
@@ -460,28 +468,27 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
     }
 }
 
-/// The outcome of one stage's elimination: the first `pivots` rows of `phi`/`d` are the
-/// pivots (their orthonormal input parts in `e`), the next `remainders` rows constraints on
-/// the stage's state; `coef` maps each back to the combined rows.
-struct Elimination<T, const M: usize, const P: usize> {
+/// The outcome of one stage's elimination: `order[..pivots]` are the pivots (their
+/// orthonormal input parts in `e`), `order[pivots..pivots + remainders]` constraints on the
+/// stage's state; `coef` (indexed by original row) maps each back to the combined rows.
+struct Elimination<const P: usize> {
     pivots: usize,
     remainders: usize,
-    e: [[T; M]; P],
-    coef: [[T; P]; P],
+    order: [usize; P],
 }
 
 /// Orthonormalises the input parts of the `p` combined rows with pivoting (modified
-/// Gram–Schmidt), reordering `phi` and `d` into pivots, then remainders; dependent rows are
-/// dropped (or the set is inconsistent).
+/// Gram–Schmidt), in place; dependent rows are dropped (or the set is inconsistent).
+#[allow(clippy::too_many_arguments)]
 fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
     chain: &ChainModel<T>,
     phi: &mut [[T; S]; P],
     d: &mut [T; P],
+    e: &mut [[T; M]; P],
+    coef: &mut [[T; P]; P],
     p: usize,
     tol: &Tolerances<T>,
-) -> Result<Elimination<T, M, P>, LqError> {
-    let mut e = [[T::ZERO; M]; P];
-    let mut coef = [[T::ZERO; P]; P];
+) -> Result<Elimination<P>, LqError> {
     let mut e_ref = [T::ZERO; P];
     let mut phi_ref = [T::ZERO; P];
     let mut d_ref = [T::ZERO; P];
@@ -490,6 +497,7 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
         e_ref[i] = norm(&e[i]);
         phi_ref[i] = norm(&phi[i]);
         d_ref[i] = d[i].abs();
+        coef[i] = [T::ZERO; P];
         coef[i][i] = T::ONE;
     }
     let mut is_pivot = [false; P];
@@ -525,7 +533,7 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
         for v in e[i].iter_mut() {
             *v *= s;
         }
-        for v in coef[i].iter_mut() {
+        for v in coef[i].iter_mut().take(p) {
             *v *= s;
         }
         let (pi, di, ei, ci, dri) = (phi[i], d[i], e[i], coef[i], d_ref[i]);
@@ -534,6 +542,9 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
                 continue;
             }
             let f = dot(&e[j], &ei);
+            if f == T::ZERO {
+                continue;
+            }
             for c in 0..S {
                 phi[j][c] -= f * pi[c];
             }
@@ -542,7 +553,7 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
             for m in 0..M {
                 e[j][m] -= f * ei[m];
             }
-            for c in 0..P {
+            for c in 0..p {
                 coef[j][c] -= f * ci[c];
             }
         }
@@ -565,21 +576,10 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
         order[pivots + remainders] = i;
         remainders += 1;
     }
-    // Reorder into pivots, then remainders.
-    let (phi0, d0, e0, coef0) = (*phi, *d, e, coef);
-    let mut out_e = [[T::ZERO; M]; P];
-    let mut out_coef = [[T::ZERO; P]; P];
-    for (slot, &i) in order.iter().enumerate().take(pivots + remainders) {
-        phi[slot] = phi0[i];
-        d[slot] = d0[i];
-        out_e[slot] = e0[i];
-        out_coef[slot] = coef0[i];
-    }
     Ok(Elimination {
         pivots,
         remainders,
-        e: out_e,
-        coef: out_coef,
+        order,
     })
 }
 

@@ -1,3 +1,594 @@
-//! The online solver.
+//! The online solver: the explicit/implicit hybrid.
+//!
+//! One step, from the measured state and the previewed references ([`Solver::step`]):
+//!
+//! 1. **candidates** for the optimal working set: the previous step's, shifted by one stage,
+//!    and the explicit table's ([`crate::table`]) when the shifted one is not optimal;
+//! 2. **the exact plan** of a candidate ([`plan`]: an equality-constrained LQ problem solved by
+//!    a Riccati recursion with stage-wise elimination, [`equality_lq`]), accepted only on the
+//!    complete KKT check ([`kkt`]);
+//! 3. **refinement** of a wrong candidate by primal-dual working-set steps ([`active_set`]);
+//! 4. **fallback**: ADMM ([`admm`]) from the best plan so far, its working set refined at
+//!    iterations 1, 2, 4, …, 32 and at its convergence;
+//! 5. a **work budget** ([`budget`]): when it runs out, the best feasible plan found (or the
+//!    best iterate) is used, and the status says so;
+//! 6. the command is always limited to the next state's hard limits ([`safe_command`]).
+//!
+//! [`Mode::Admm`] skips the candidates: ADMM from its own shifted iterate, with the exact
+//! refinement of its working set ([`Settings::refine_admm`]) or alone.
+
+pub mod active_set;
+pub mod admm;
+pub mod budget;
 pub mod dense;
 pub mod equality_lq;
+pub mod kkt;
+pub mod plan;
+pub mod safe_command;
+pub mod stage_problem;
+pub mod working_set;
+
+use crate::problem::{Problem, ProblemError, AXES, NU, NX};
+use crate::real::Real;
+use crate::status::StepStatus;
+use crate::table::Table;
+use active_set::{Outcome, RefineCounts, Refinement};
+use admm::{Admm, AdmmSettings};
+use budget::{admm_iteration_units, Budget};
+use dense::ChainModel;
+use equality_lq::Tolerances;
+use kkt::KktTolerances;
+use plan::{DiscLinearization, Plan, PlanSolver};
+use stage_problem::{tracking_hessian, washout_weights, StageProblem};
+use working_set::WorkingSet;
+
+/// The references over the horizon (samples k = 1..N), per axis, m/s².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct References<T, const N: usize> {
+    /// Scaled specific force f̂.
+    pub f: [[T; N]; AXES],
+    /// High-pass part â.
+    pub a: [[T; N]; AXES],
+    /// Low-pass part Ĝ.
+    pub g: [[T; N]; AXES],
+}
+
+impl<T: Real, const N: usize> Default for References<T, N> {
+    fn default() -> Self {
+        Self {
+            f: [[T::ZERO; N]; AXES],
+            a: [[T::ZERO; N]; AXES],
+            g: [[T::ZERO; N]; AXES],
+        }
+    }
+}
+
+/// How a step is solved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Mode {
+    /// Candidates (shifted, table), exact refinement, ADMM as the fallback.
+    #[default]
+    Hybrid,
+    /// ADMM from its own shifted iterate (no candidates); its working set refined exactly at
+    /// iterations 1, 2, 4, …, 32 and at convergence where [`Settings::refine_admm`].
+    Admm,
+}
+
+impl Mode {
+    /// A short lower-case name.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Mode::Hybrid => "hybrid",
+            Mode::Admm => "admm",
+        }
+    }
+}
+
+/// Settings of the step, with documented defaults ([`Settings::default`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings<T> {
+    /// How a step is solved. Default [`Mode::Hybrid`].
+    pub mode: Mode,
+    /// Tolerances of the KKT check. Default [`KktTolerances::for_precision`].
+    pub kkt: KktTolerances<T>,
+    /// Tolerances of the stage-wise elimination. Default [`Tolerances::for_precision`].
+    pub elimination: Tolerances<T>,
+    /// Working-set rounds of one refinement at most. Default 12.
+    pub rounds: u32,
+    /// Work budget per step, in units of [`budget`]. Default `u32::MAX` (none).
+    pub work_budget: u32,
+    /// Tilt-rate bound soft (`w_δ` penalty on the excess) instead of hard. Default false.
+    pub soft_tilt_rate: bool,
+    /// ADMM's settings (fallback and modes). Default [`AdmmSettings::default`].
+    pub admm: AdmmSettings<T>,
+    /// Refine ADMM's working set exactly (at its iterations 1, 2, 4, …, 32 and at its
+    /// convergence): in the hybrid's fallback and in [`Mode::Admm`]. Default true; with false
+    /// and [`Mode::Admm`], ADMM alone.
+    pub refine_admm: bool,
+}
+
+impl<T: Real> Default for Settings<T> {
+    fn default() -> Self {
+        Self {
+            mode: Mode::Hybrid,
+            kkt: KktTolerances::for_precision(),
+            elimination: Tolerances::for_precision(),
+            rounds: 12,
+            work_budget: u32::MAX,
+            soft_tilt_rate: false,
+            admm: AdmmSettings::default(),
+            refine_admm: true,
+        }
+    }
+}
+
+/// Which path ended a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Path {
+    /// The shifted working set was optimal as it was.
+    #[default]
+    Shifted,
+    /// The table's working set was optimal as it was.
+    Table,
+    /// A candidate refined by working-set steps.
+    Refined,
+    /// ADMM's working set, refined.
+    AdmmRefined,
+    /// ADMM's tolerances (its working set did not verify).
+    Admm,
+    /// Neither: the budget or the caps ran out.
+    Unfinished,
+    /// The input was not finite.
+    Fault,
+}
+
+/// What one step did, by name.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepStats {
+    /// Which path ended the step.
+    pub path: Path,
+    /// The refinements' counts (solves, working-set steps), over every attempt.
+    pub refine: RefineCounts,
+    /// ADMM iterations.
+    pub admm_iterations: u32,
+    /// Work spent, in budget units.
+    pub work: u32,
+    /// Whether the table was consulted, and whether its candidate was optimal as it was.
+    pub table_tried: bool,
+    /// Whether the table's candidate was optimal as it was.
+    pub table_hit: bool,
+    /// Whether the shifted working set was optimal as it was.
+    pub shifted_hit: bool,
+    /// Whether the budget ran out.
+    pub budget_exhausted: bool,
+}
+
+/// What one step returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutput<T> {
+    /// The command `[j, j_ang]` per axis (m/s³, rad/s³), longitudinal first, limited to the
+    /// next state's hard limits.
+    pub command: [[T; NU]; AXES],
+    /// How far to trust it.
+    pub status: StepStatus,
+    /// What the step did.
+    pub stats: StepStats,
+}
+
+/// First refinement of ADMM's working set at this iteration, then at twice as many each
+/// time up to [`ADMM_REFINE_LAST`] (and once more at convergence).
+const ADMM_REFINE_FIRST: u32 = 1;
+/// Last refinement at this ADMM iteration before convergence.
+const ADMM_REFINE_LAST: u32 = 32;
+/// Rounds of a refinement from ADMM's working set (ADMM is near; a few steps suffice).
+const ADMM_REFINE_ROUNDS: u32 = 4;
+
+/// Where the command of a step comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Source {
+    /// The refinement's last plan (optimal).
+    Last,
+    /// The refinement's best feasible plan.
+    Best,
+    /// ADMM's iterate.
+    Admm,
+}
+
+/// The hybrid solver for horizon N: a fixed-size workspace, no heap.
+#[derive(Clone, Debug)]
+pub struct Solver<'a, T, const N: usize> {
+    p: Problem<'a, T>,
+    settings: Settings<T>,
+    table: Option<Table<'a, T>>,
+    chain: ChainModel<T>,
+    tracking: [[T; NX]; NX],
+    refinement: Refinement<T, N>,
+    admm: Admm<'a, T, N>,
+    ws: WorkingSet<N>,
+    lin: DiscLinearization<T, N>,
+    planned: bool,
+    source: Source,
+    last_command: [[T; NU]; AXES],
+}
+
+impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
+    /// A solver for `problem`, which must have horizon `N`.
+    pub fn new(problem: Problem<'a, T>, settings: Settings<T>) -> Result<Self, ProblemError> {
+        problem.check(N)?;
+        let chain = ChainModel {
+            a: problem.chain_a,
+            b: problem.chain_b,
+        };
+        Ok(Self {
+            p: problem,
+            settings,
+            table: None,
+            chain,
+            tracking: tracking_hessian(&problem),
+            refinement: Refinement::new(PlanSolver::new(chain, settings.elimination)),
+            admm: Admm::new(problem, settings.admm, settings.soft_tilt_rate),
+            ws: WorkingSet::empty(),
+            lin: DiscLinearization::default(),
+            planned: false,
+            source: Source::Last,
+            last_command: [[T::ZERO; NU]; AXES],
+        })
+    }
+
+    /// The solver with an explicit table for its candidates (checked against the problem's
+    /// horizon).
+    pub fn with_table(mut self, table: Table<'a, T>) -> Result<Self, ProblemError> {
+        table.check(N)?;
+        self.table = Some(table);
+        Ok(self)
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Settings<T> {
+        &self.settings
+    }
+
+    /// The inputs of the last step's plan `[j_k, j_ang,k]`, k = 0..N−1, per axis.
+    pub fn inputs(&self) -> &[[[T; NU]; N]; AXES] {
+        match self.source {
+            Source::Admm => self.admm.inputs(),
+            Source::Best => &self.best_plan().u,
+            Source::Last => &self.refinement.last().u,
+        }
+    }
+
+    /// The last step's plan of the active-set solve (inputs, states, rows, multipliers); after
+    /// a step that ended on ADMM's iterate this is the last plan the refinement computed.
+    pub fn plan(&self) -> &Plan<T, N> {
+        match self.source {
+            Source::Best => self.best_plan(),
+            _ => self.refinement.last(),
+        }
+    }
+
+    fn best_plan(&self) -> &Plan<T, N> {
+        self.refinement
+            .best()
+            .map_or(self.refinement.last(), |(plan, _)| plan)
+    }
+
+    /// The last step's working set (the optimal one where the step was solved exactly).
+    pub fn working_set(&self) -> &WorkingSet<N> {
+        &self.ws
+    }
+
+    /// Forgets the warm start: the next step starts cold.
+    pub fn reset(&mut self) {
+        self.planned = false;
+    }
+
+    /// One step. Never panics, never allocates.
+    pub fn step(&mut self, x0: &[[T; NX]; AXES], refs: &References<T, N>) -> StepOutput<T> {
+        let mut stats = StepStats::default();
+        let finite = x0.iter().flatten().all(|v| v.is_finite())
+            && [&refs.f, &refs.a, &refs.g]
+                .iter()
+                .all(|r| r.iter().flatten().all(|v| v.is_finite()));
+        if !finite {
+            return self.fault(x0, stats);
+        }
+        // The step's data lives on the stack so that the solver's workspace can be borrowed
+        // mutably beside it.
+        let (problem, tracking) = (self.p, self.tracking);
+        let sp = StageProblem {
+            p: &problem,
+            x0,
+            refs,
+            washout: washout_weights(&problem, x0),
+            soft: self.settings.soft_tilt_rate,
+            tracking: &tracking,
+        };
+        let mut budget = Budget::new(self.settings.work_budget);
+        self.refinement.start_step();
+        let mut solved = None;
+        if self.settings.mode == Mode::Hybrid {
+            solved = self.candidates(&sp, &mut budget, &mut stats);
+        }
+        if solved.is_none() {
+            solved = self.admm_path(&sp, &mut budget, &mut stats);
+        }
+        stats.work = budget.used();
+        let status = match solved {
+            Some(status) => status,
+            None => {
+                // Unfinished: the best feasible plan, else ADMM's iterate (or the last plan).
+                stats.path = Path::Unfinished;
+                if self.refinement.best().is_some() {
+                    self.source = Source::Best;
+                    StepStatus::Suboptimal
+                } else {
+                    if stats.admm_iterations > 0 {
+                        self.source = Source::Admm;
+                    } else {
+                        self.source = Source::Last;
+                    }
+                    StepStatus::IterationCap
+                }
+            }
+        };
+        // The next step shifts this one's working set where it is trustworthy.
+        self.planned = status != StepStatus::IterationCap;
+        let u = self.inputs();
+        let first = [u[0][0], u[1][0]];
+        let (command, feasible) =
+            safe_command::limit(&self.p, x0, first, self.settings.soft_tilt_rate);
+        self.last_command = command;
+        StepOutput {
+            command,
+            status: if feasible {
+                status
+            } else {
+                StepStatus::Infeasible
+            },
+            stats,
+        }
+    }
+
+    /// The hybrid's candidates: the shifted working set, then the table's. `Some(Solved)` if
+    /// one of them led to the optimum.
+    fn candidates(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        budget: &mut Budget,
+        stats: &mut StepStats,
+    ) -> Option<StepStatus> {
+        let (mut ws, mut lin) = if self.planned {
+            (self.ws.shifted(), self.lin.shifted())
+        } else {
+            (WorkingSet::empty(), DiscLinearization::default())
+        };
+        // The shifted set, one round: optimal as it is?
+        let s = &self.settings;
+        let first = self.refinement.refine(
+            sp,
+            &self.chain,
+            &mut ws,
+            &mut lin,
+            &s.kkt,
+            budget,
+            1,
+            &mut stats.refine,
+        );
+        if first == Outcome::Optimal {
+            stats.shifted_hit = true;
+            stats.path = Path::Shifted;
+            return Some(self.accept(ws, lin));
+        }
+        if first == Outcome::Budget {
+            stats.budget_exhausted = true;
+            return None;
+        }
+        // The table's set, where it differs from the shifted one.
+        if let Some(table) = self.table {
+            let (mut tws, mut tlin) = (WorkingSet::empty(), lin);
+            if table.candidate(sp, &mut tws, &mut tlin, self.refinement.last()) && tws != ws {
+                stats.table_tried = true;
+                let outcome = self.refinement.refine(
+                    sp,
+                    &self.chain,
+                    &mut tws,
+                    &mut tlin,
+                    &s.kkt,
+                    budget,
+                    1,
+                    &mut stats.refine,
+                );
+                if outcome == Outcome::Optimal {
+                    stats.table_hit = true;
+                    stats.path = Path::Table;
+                    return Some(self.accept(tws, tlin));
+                }
+                if outcome == Outcome::Budget {
+                    stats.budget_exhausted = true;
+                    return None;
+                }
+                // Go on from whichever candidate is nearer the optimum: the one whose plan
+                // needs fewer changes (the working-set step from it is smaller).
+                ws = tws;
+                lin = tlin;
+            }
+        }
+        // Refine the last candidate tried (its working-set step is taken in the first round).
+        let outcome = self.refinement.refine(
+            sp,
+            &self.chain,
+            &mut ws,
+            &mut lin,
+            &s.kkt,
+            budget,
+            s.rounds,
+            &mut stats.refine,
+        );
+        match outcome {
+            Outcome::Optimal => {
+                stats.path = Path::Refined;
+                Some(self.accept(ws, lin))
+            }
+            Outcome::Budget => {
+                stats.budget_exhausted = true;
+                None
+            }
+            Outcome::Stalled => None,
+        }
+    }
+
+    /// ADMM, from the refinement's best plan (hybrid) or its own shifted iterate (ADMM modes),
+    /// with refinements of its working set unless the mode is ADMM alone.
+    fn admm_path(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        budget: &mut Budget,
+        stats: &mut StepStats,
+    ) -> Option<StepStatus> {
+        if stats.budget_exhausted {
+            return None;
+        }
+        let refine = self.settings.refine_admm;
+        self.admm.prepare(sp.x0, sp.washout, sp.refs);
+        match (self.settings.mode, self.planned) {
+            (Mode::Hybrid, _) if stats.refine.solves > 0 => {
+                let plan = match self.refinement.best() {
+                    Some((best, _)) => best,
+                    None => self.refinement.last(),
+                };
+                let plan = *plan;
+                self.admm.start_from(&plan);
+            }
+            (Mode::Hybrid, _) | (_, false) => self.admm.start_cold(),
+            (_, true) => self.admm.start_shifted(),
+        }
+        let units = admm_iteration_units(N);
+        let max_iter = self.settings.admm.max_iter;
+        let check_every = self.settings.admm.check_every.max(1);
+        let mut next_refine = ADMM_REFINE_FIRST;
+        let mut iterations = 0;
+        let result = loop {
+            if iterations >= max_iter {
+                break None;
+            }
+            if !budget.take(units) {
+                stats.budget_exhausted = true;
+                break None;
+            }
+            iterations += 1;
+            if !self.admm.iterate() {
+                break None;
+            }
+            if refine && iterations == next_refine {
+                next_refine = if next_refine >= ADMM_REFINE_LAST {
+                    u32::MAX
+                } else {
+                    next_refine.saturating_mul(2)
+                };
+                match self.refine_admm_guess(sp, budget, stats) {
+                    Some(Outcome::Optimal) => {
+                        stats.path = Path::AdmmRefined;
+                        break Some(StepStatus::Solved);
+                    }
+                    Some(Outcome::Budget) => {
+                        stats.budget_exhausted = true;
+                        break None;
+                    }
+                    _ => {}
+                }
+            }
+            if iterations % check_every == 0 {
+                let r = self.admm.residuals();
+                if !(r.prim.is_finite() && r.dual.is_finite()) {
+                    break None;
+                }
+                if self.admm.converged(&r) {
+                    // ADMM's working set is at its best now: one more exact refinement.
+                    if refine && iterations != next_refine / 2 {
+                        if let Some(Outcome::Optimal) = self.refine_admm_guess(sp, budget, stats) {
+                            stats.path = Path::AdmmRefined;
+                            break Some(StepStatus::Solved);
+                        }
+                    }
+                    stats.path = Path::Admm;
+                    self.source = Source::Admm;
+                    // At its tolerances, ADMM alone is solved by its own measure; where the
+                    // exact check was tried and did not pass, the plan is less than exact.
+                    break Some(if refine {
+                        StepStatus::SolvedInaccurate
+                    } else {
+                        StepStatus::Solved
+                    });
+                }
+                self.admm.adapt(&r);
+            }
+        };
+        stats.admm_iterations = iterations;
+        if result.is_none() {
+            self.source = Source::Admm;
+        }
+        result
+    }
+
+    /// Refines the working set of ADMM's iterate; on success the step is solved (and ADMM
+    /// restarts from the exact plan next step, in the ADMM modes).
+    fn refine_admm_guess(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        budget: &mut Budget,
+        stats: &mut StepStats,
+    ) -> Option<Outcome> {
+        let (mut ws, mut lin) = (WorkingSet::empty(), self.lin);
+        self.admm.guess(&mut ws, &mut lin);
+        let outcome = self.refinement.refine(
+            sp,
+            &self.chain,
+            &mut ws,
+            &mut lin,
+            &self.settings.kkt,
+            budget,
+            ADMM_REFINE_ROUNDS,
+            &mut stats.refine,
+        );
+        if outcome == Outcome::Optimal {
+            self.accept(ws, lin);
+            if self.settings.mode != Mode::Hybrid {
+                let plan = *self.refinement.last();
+                self.admm.start_from(&plan);
+            }
+        }
+        Some(outcome)
+    }
+
+    /// Adopts an optimal working set (the refinement's last plan is its plan).
+    fn accept(&mut self, ws: WorkingSet<N>, lin: DiscLinearization<T, N>) -> StepStatus {
+        self.ws = ws;
+        self.lin = lin;
+        self.source = Source::Last;
+        StepStatus::Solved
+    }
+
+    /// Non-finite input: the last command's continuation limited to the limits (zero jerk
+    /// where the state itself is not finite), and the next step starts cold.
+    fn fault(&mut self, x0: &[[T; NX]; AXES], mut stats: StepStats) -> StepOutput<T> {
+        stats.path = Path::Fault;
+        self.planned = false;
+        let finite_state = x0.iter().flatten().all(|v| v.is_finite());
+        let command = if finite_state {
+            safe_command::limit(
+                &self.p,
+                x0,
+                [[T::ZERO; NU]; AXES],
+                self.settings.soft_tilt_rate,
+            )
+            .0
+        } else {
+            [[T::ZERO; NU]; AXES]
+        };
+        StepOutput {
+            command,
+            status: StepStatus::NumericalTrouble,
+            stats,
+        }
+    }
+}

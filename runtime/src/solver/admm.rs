@@ -1,4 +1,6 @@
-//! ADMM on the condensed step problem, with the KKT factorization computed offline.
+//! ADMM on the condensed step problem, with the KKT factorization computed offline: the
+//! hybrid's fallback when its candidates do not lead to the optimum within a few rounds, and a
+//! mode of its own.
 //!
 //! The splitting is OSQP's (Stellato et al. 2020) on `y = A u + b`:
 //!
@@ -27,37 +29,23 @@
 //!   stage (both rows carry the same ρ), so the solver handles the true cone, not a polygon.
 //!
 //! ρ adapts between the precomputed levels by OSQP's residual-balancing rule; switching a
-//! level switches the factorization, never refactors. Warm start: the previous step's inputs,
-//! row values and duals shifted by one stage. Termination: primal residual (in the rows' own
-//! units) and dual residual against [`Settings`], checked every `check_every` iterations.
-//!
-//! Polish (module `polish`, cargo feature `polish`; on by default in f64): the problem is
-//! solved exactly on the limits the iterate holds, the braking disc as its supporting
-//! half-plane where it is held, with working-set steps when a multiplier has the wrong sign
-//! or a dropped limit is crossed; the step ends there if that point verifies as optimal.
-//! At ADMM iterations 1, 2, 4, …, 32 and at ADMM's convergence: warm-started, one iteration
-//! puts the iterate on the right active set on most steps. Not with the soft tilt-rate bound.
+//! level switches the factorization, never refactors. Termination: primal residual (in the
+//! rows' own units) and dual residual against [`AdmmSettings`], checked every `check_every`
+//! iterations. The caller ([`super::Solver`]) runs the loop, warm-starts it (the previous
+//! step's iterate shifted, or a plan of the active-set solve) and reads the working set it
+//! suggests ([`Admm::guess`]).
 
-#[cfg(feature = "polish")]
-use crate::polish::{Iterate, Polish};
+use super::plan::{DiscLinearization, Plan};
+use super::working_set::WorkingSet;
+use super::References;
 use crate::predict::{adjoint, adjoint_rows, dot3, rows_of, simulate, TILT_ROWS, TRANSLATION_ROWS};
-use crate::problem::{Problem, ProblemError, Row, Target, AXES, NU, NX, ROWS};
+use crate::problem::{Problem, Row, Target, AXES, NU, NX, ROWS};
 use crate::real::Real;
 use crate::riccati;
-use crate::status::StepStatus;
 
-/// First polish attempt at this iteration; then at twice as many each time. Measured on the
-/// three scenarios at N = 40, 1 and 2 give the lowest median times; 5 costs 20–60 % more.
-const POLISH_FIRST: u32 = 1;
-/// Last polish attempt at this iteration (failed attempts cost a factorization each).
-const POLISH_LAST: u32 = 32;
-/// ρ_P of the polish over the middle ρ level (row scaling as ADMM's).
-#[cfg(feature = "polish")]
-const POLISH_PENALTY: f64 = 1e6;
-
-/// Solver settings, with documented defaults ([`Settings::default`]).
+/// ADMM's settings, with documented defaults ([`AdmmSettings::default`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Settings<T> {
+pub struct AdmmSettings<T> {
     /// Primal tolerance on `max_i |(A u + b)_i − z_i|`, in each row's unit (rad/s, rad, m/s,
     /// m/s², m): how far a predicted quantity may sit outside its limit. Default 5e-6.
     pub eps_prim: T,
@@ -73,16 +61,9 @@ pub struct Settings<T> {
     pub alpha: T,
     /// Whether ρ moves between the precomputed levels. Default true.
     pub adapt_rho: bool,
-    /// Tilt-rate bound soft (`w_δ` penalty on the excess) instead of hard. Default false.
-    pub soft_tilt_rate: bool,
-    /// Polish (module `polish`, cargo feature `polish`, on by default): at iterations 1, 2,
-    /// 4, …, 32 and at convergence, solve the problem exactly on the limits found binding
-    /// and stop if that is optimal. Default true where `T` resolves 1 + 1e-10 (f64); false
-    /// in f32, whose 7 digits the penalty would swamp.
-    pub polish: bool,
 }
 
-impl<T: Real> Default for Settings<T> {
+impl<T: Real> Default for AdmmSettings<T> {
     fn default() -> Self {
         Self {
             eps_prim: T::of(5e-6),
@@ -92,61 +73,33 @@ impl<T: Real> Default for Settings<T> {
             check_every: 5,
             alpha: T::of(1.6),
             adapt_rho: true,
-            soft_tilt_rate: false,
-            polish: cfg!(feature = "polish") && T::ONE + T::of(1e-10) != T::ONE,
         }
     }
 }
 
-/// The references over the horizon (samples k = 1..N), per axis, m/s².
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct References<T, const N: usize> {
-    /// Scaled specific force f̂.
-    pub f: [[T; N]; AXES],
-    /// High-pass part â.
-    pub a: [[T; N]; AXES],
-    /// Low-pass part Ĝ.
-    pub g: [[T; N]; AXES],
-}
-
-impl<T: Real, const N: usize> Default for References<T, N> {
-    fn default() -> Self {
-        Self {
-            f: [[T::ZERO; N]; AXES],
-            a: [[T::ZERO; N]; AXES],
-            g: [[T::ZERO; N]; AXES],
-        }
-    }
-}
-
-/// What one step returns.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepOutput<T> {
-    /// The command: `[j, j_ang]` per axis (m/s³, rad/s³), longitudinal first. Its next state
-    /// is within the platform limits whenever that is possible from the measured state.
-    pub command: [[T; NU]; AXES],
-    /// How the command was obtained.
-    pub status: StepStatus,
-    /// ADMM iterations used.
-    pub iterations: u32,
-    /// Final primal residual (relative to the row limits).
-    pub prim_res: T,
-    /// Final dual residual.
-    pub dual_res: T,
-    /// Whether the solution is the polished one (exact on its active set).
-    pub polished: bool,
+/// ADMM's residuals at a check.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Residuals<T> {
+    /// Primal residual `max |A u + b − z|`, in the rows' units.
+    pub prim: T,
+    /// Dual residual `‖P₀u + q + Aᵀλ‖∞`.
+    pub dual: T,
+    /// The dual residual's scale, `max(‖P₀u‖∞, ‖Aᵀλ‖∞, ‖q‖∞)`.
+    pub dual_scale: T,
+    /// The primal residual's scale.
+    pub prim_scale: T,
 }
 
 type Inputs<T, const N: usize> = [[[T; NU]; N]; AXES];
 type RowValues<T, const N: usize> = [[[T; ROWS]; N]; AXES];
 
-/// The online solver for horizon `N`: a fixed-size workspace, no heap.
+/// ADMM's workspace for horizon `N`: fixed size, no heap.
 #[derive(Clone, Debug)]
 pub struct Admm<'a, T, const N: usize> {
     p: Problem<'a, T>,
-    settings: Settings<T>,
+    settings: AdmmSettings<T>,
+    soft: bool,
     level: usize,
-    planned: bool,
     u: Inputs<T, N>,
     z: RowValues<T, N>,
     lam: RowValues<T, N>,
@@ -169,27 +122,21 @@ pub struct Admm<'a, T, const N: usize> {
     rho: [[T; ROWS]; N],
     rho_inv: [[T; ROWS]; N],
     x0: [[T; NX]; AXES],
-    /// ρ_P of the polish per stage and row.
-    #[cfg(feature = "polish")]
-    penalty: [[T; ROWS]; N],
-    #[cfg(feature = "polish")]
-    polisher: Polish<T, N>,
 }
 
 impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
-    /// A solver for `problem`, which must have horizon `N`.
-    pub fn new(problem: Problem<'a, T>, settings: Settings<T>) -> Result<Self, ProblemError> {
-        problem.check(N)?;
+    /// A workspace for `problem` (checked by the caller to have horizon N).
+    pub fn new(problem: Problem<'a, T>, settings: AdmmSettings<T>, soft: bool) -> Self {
         let z3 = [[[T::ZERO; ROWS]; N]; AXES];
         let u3 = [[[T::ZERO; NU]; N]; AXES];
         // Start at the level nearest the middle: the generator centres the levels on its
         // estimate of a good ρ.
         let level = problem.rho_levels.len() / 2;
-        let mut solver = Self {
+        let mut admm = Self {
             p: problem,
             settings,
+            soft,
             level,
-            planned: false,
             u: u3,
             z: z3,
             lam: z3,
@@ -207,57 +154,19 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             rho: [[T::ONE; ROWS]; N],
             rho_inv: [[T::ONE; ROWS]; N],
             x0: [[T::ZERO; NX]; AXES],
-            #[cfg(feature = "polish")]
-            penalty: [[T::ZERO; ROWS]; N],
-            #[cfg(feature = "polish")]
-            polisher: Polish::default(),
         };
-        // The polish penalty: POLISH_PENALTY times the middle ρ level, with the rows' scaling.
-        #[cfg(feature = "polish")]
-        {
-            let mid = problem.rho_levels[problem.rho_levels.len() / 2];
-            for (pk, sk) in solver.penalty.iter_mut().zip(problem.rho_scale) {
-                for r in 0..ROWS {
-                    pk[r] = T::of(POLISH_PENALTY) * mid * sk[r];
-                }
-            }
-        }
-        solver.set_rho();
-        Ok(solver)
+        admm.set_rho();
+        admm
     }
 
     /// The settings in use.
-    pub fn settings(&self) -> &Settings<T> {
+    pub fn settings(&self) -> &AdmmSettings<T> {
         &self.settings
     }
 
-    /// Changes the settings (takes effect at the next step).
-    pub fn set_settings(&mut self, settings: Settings<T>) {
-        self.settings = settings;
-    }
-
-    /// Forgets the warm start: the next step starts cold.
-    pub fn reset(&mut self) {
-        self.planned = false;
-    }
-
-    /// The last step's planned inputs `[j_k, j_ang,k]`, k = 0..N−1, per axis.
-    pub fn plan(&self) -> &[[[T; NU]; N]; AXES] {
+    /// The inputs of the current iterate `[j_k, j_ang,k]`, per axis.
+    pub fn inputs(&self) -> &Inputs<T, N> {
         &self.u
-    }
-
-    /// Why the last polish attempt was rejected (diagnostics).
-    #[cfg(feature = "polish")]
-    pub fn polish_rejection(&self) -> crate::polish::Rejection {
-        self.polisher.rejected
-    }
-
-    /// Method-of-multipliers rounds, half-plane turns and working-set steps of the last
-    /// polish attempt, and whether it held the braking disc (diagnostics).
-    #[cfg(feature = "polish")]
-    pub fn polish_rounds(&self) -> (u32, u32, u32, bool) {
-        let p = &self.polisher;
-        (p.rounds, p.turns, p.working_set_steps, p.joint)
     }
 
     /// The ρ level in use (index into the problem's levels).
@@ -281,129 +190,72 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         }
     }
 
-    /// Solves one step from the measured state `x0` (per axis `[s, v, a, θ, ω, α]`) and the
-    /// references over the horizon. Never panics, never allocates.
-    pub fn step(&mut self, x0: &[[T; NX]; AXES], refs: &References<T, N>) -> StepOutput<T> {
-        let finite = x0.iter().flatten().all(|v| v.is_finite())
-            && [&refs.f, &refs.a, &refs.g]
-                .iter()
-                .all(|r| r.iter().flatten().all(|v| v.is_finite()));
-        if !finite {
-            return self.fallback(x0, StepStatus::NumericalTrouble);
-        }
+    /// Sets up a step: the measured state, this step's washout weights, the free response b
+    /// and the linear cost q.
+    pub fn prepare(
+        &mut self,
+        x0: &[[T; NX]; AXES],
+        washout: [(T, T); AXES],
+        refs: &References<T, N>,
+    ) {
         self.x0 = *x0;
-        self.prepare(refs);
-        if self.planned {
-            self.shift();
-        } else {
-            self.cold_start();
+        self.washout = washout;
+        self.prepare_costs(refs);
+    }
+
+    /// Starts from zero inputs (the rows at their free response, projected; λ = 0).
+    pub fn start_cold(&mut self) {
+        self.u = [[[T::ZERO; NU]; N]; AXES];
+        self.lam = [[[T::ZERO; ROWS]; N]; AXES];
+        self.yt = self.b;
+        self.z = self.b;
+        self.project();
+        // The projection's dual step is not wanted here: start from λ = 0.
+        self.lam = [[[T::ZERO; ROWS]; N]; AXES];
+        self.refresh_w();
+    }
+
+    /// Starts from the previous step's iterate shifted one stage forward (the last stage held).
+    pub fn start_shifted(&mut self) {
+        fn shift_one<A: Copy, const N: usize>(x: &mut [A; N]) {
+            x.rotate_left(1);
+            if N >= 2 {
+                x[N - 1] = x[N - 2];
+            }
+        }
+        for ax in 0..AXES {
+            shift_one(&mut self.u[ax]);
+            shift_one(&mut self.z[ax]);
+            shift_one(&mut self.lam[ax]);
         }
         self.refresh_w();
-
-        let s = self.settings;
-        let mut status = StepStatus::IterationCap;
-        let mut iterations = 0;
-        let (mut prim, mut dual) = (T::ZERO, T::ZERO);
-        let mut next_polish = POLISH_FIRST;
-        let mut polished = false;
-        while iterations < s.max_iter {
-            iterations += 1;
-            if !self.iterate() {
-                return self.fallback(x0, StepStatus::NumericalTrouble);
-            }
-            // A due polish goes first: when it verifies, the step is solved exactly and
-            // ADMM's own residuals need not be checked.
-            let polish_due = s.polish && !s.soft_tilt_rate && iterations == next_polish;
-            if polish_due {
-                next_polish = if next_polish >= POLISH_LAST {
-                    u32::MAX
-                } else {
-                    next_polish.saturating_mul(2)
-                };
-                if self.try_polish() {
-                    let r = self.residuals();
-                    prim = r.prim;
-                    dual = r.dual;
-                    status = StepStatus::Solved;
-                    polished = true;
-                    break;
-                }
-            }
-            if iterations % s.check_every.max(1) == 0 || iterations == s.max_iter {
-                let r = self.residuals();
-                prim = r.prim;
-                dual = r.dual;
-                if !(prim.is_finite() && dual.is_finite()) {
-                    return self.fallback(x0, StepStatus::NumericalTrouble);
-                }
-                if prim <= s.eps_prim && dual <= s.eps_dual_abs + s.eps_dual_rel * r.dual_scale {
-                    status = StepStatus::Solved;
-                    // ADMM's active set is now at its best: one more polish makes the point
-                    // exact (at tolerance, a small objective can move by 1e-4 relative),
-                    // unless this very iterate was just polished and failed.
-                    if s.polish && !s.soft_tilt_rate && !polish_due && self.try_polish() {
-                        let r = self.residuals();
-                        prim = r.prim;
-                        dual = r.dual;
-                        polished = true;
-                    }
-                    break;
-                }
-                if s.adapt_rho {
-                    self.adapt_rho(&r);
-                }
-            }
-        }
-        self.planned = true;
-        let first = [self.u[0][0], self.u[1][0]];
-        let (command, feasible) = self.safe_command(first);
-        if !feasible {
-            status = StepStatus::Infeasible;
-        }
-        StepOutput {
-            command,
-            status,
-            iterations,
-            prim_res: prim,
-            dual_res: dual,
-            polished,
-        }
     }
 
-    /// Without the `polish` feature there is nothing to polish with.
-    #[cfg(not(feature = "polish"))]
-    fn try_polish(&mut self) -> bool {
-        false
-    }
-
-    /// Polishes the current iterate; on success adopts the exact solution as the iterate
-    /// (inputs, row values, duals), so the next step warm-starts from it.
-    #[cfg(feature = "polish")]
-    fn try_polish(&mut self) -> bool {
-        let it = Iterate {
-            h: &self.h,
-            b: &self.b,
-            washout: self.washout,
-            z: &self.z,
-            lam: &self.lam,
-            penalty: &self.penalty,
-            eps_prim: self.settings.eps_prim,
-        };
-        if !self.polisher.solve(&self.p, &it) {
-            return false;
-        }
-        self.u = self.polisher.u;
+    /// Starts from a plan of the active-set solve: its inputs, its rows limited to their
+    /// bounds (the disc projected), and its multipliers (the washout gradient added, as ADMM's
+    /// λ of a washout row carries it).
+    pub fn start_from(&mut self, plan: &Plan<T, N>) {
+        self.u = plan.u;
         let p = &self.p;
-        for ax in 0..AXES {
-            let (w_s, w_t) = self.washout[ax];
-            for k in 0..N {
+        let (id, radius) = (Row::SBrk as usize, p.rows[Row::SBrk as usize].bound);
+        for k in 0..N {
+            let s = plan.braking_point(k);
+            let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+            let scale = if norm > radius { radius / norm } else { T::ONE };
+            let normal = if norm > T::ZERO {
+                [s[0] / norm, s[1] / norm]
+            } else {
+                [T::ZERO; AXES]
+            };
+            for ax in 0..AXES {
+                let (w_s, w_t) = self.washout[ax];
                 for r in 0..ROWS {
-                    let bound = p.rows[r].bound;
-                    let y = self.polisher.rows[ax][k][r];
-                    let z = if r == Row::SBrk as usize {
-                        y
+                    let y = plan.y[ax][k][r];
+                    let (z, mu) = if r == id {
+                        (y * scale, plan.nu[k] * normal[ax])
                     } else {
-                        y.clamp_to(-bound, bound)
+                        let b = p.rows[r].bound;
+                        (y.clamp_to(-b, b), plan.mu[ax][k][r])
                     };
                     self.z[ax][k][r] = z;
                     let wash = if r == Row::S as usize {
@@ -413,32 +265,87 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
                     } else {
                         T::ZERO
                     };
-                    self.lam[ax][k][r] = self.polisher.mu[ax][k][r] + wash * z;
+                    self.lam[ax][k][r] = mu + wash * z;
                 }
             }
         }
-        // The disc rows onto the disc (the polished point may sit up to 1 % of eps_prim
-        // outside).
-        let (id, radius) = (Row::SBrk as usize, p.rows[Row::SBrk as usize].bound);
+        self.refresh_w();
+    }
+
+    /// The working set ADMM's iterate suggests: rows its projection holds at a limit whose
+    /// multiplier has that limit's sign, stages where it holds the disc with a positive
+    /// multiplier (the half-plane taken at its point), and, in the soft mode, the tilt-rate
+    /// penalty where its rows exceed the threshold.
+    pub fn guess(&self, ws: &mut WorkingSet<N>, lin: &mut DiscLinearization<T, N>) {
+        let p = &self.p;
+        let id = Row::SBrk as usize;
+        let radius = p.rows[id].bound;
         for k in 0..N {
-            let (s0, s1) = (self.z[0][k][id], self.z[1][k][id]);
-            let norm = (s0 * s0 + s1 * s1).sqrt();
-            if norm > radius {
-                self.z[0][k][id] = s0 * (radius / norm);
-                self.z[1][k][id] = s1 * (radius / norm);
+            let s = [self.z[0][k][id], self.z[1][k][id]];
+            let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+            ws.disc[k] = false;
+            if norm >= radius * T::of(1.0 - 1e-9) && norm > T::ZERO {
+                let nu = (self.lam[0][k][id] * s[0] + self.lam[1][k][id] * s[1]) / norm;
+                if nu > T::ZERO {
+                    ws.disc[k] = true;
+                    lin.take_at(k, s, nu);
+                }
+            }
+            for ax in 0..AXES {
+                let (w_s, w_t) = self.washout[ax];
+                for r in 0..ROWS {
+                    let (bound, z) = (p.rows[r].bound, self.z[ax][k][r]);
+                    let wash = if r == Row::S as usize {
+                        w_s
+                    } else if r == Row::Theta as usize {
+                        w_t
+                    } else {
+                        T::ZERO
+                    };
+                    // ADMM's λ of a washout row also carries the washout gradient w·z.
+                    let nu = self.lam[ax][k][r] - wash * z;
+                    ws.side[ax][k][r] = if r == id {
+                        0
+                    } else if self.soft && r == Row::Omega as usize {
+                        // The soft penalty is on where the row value exceeds the threshold.
+                        let y = self.yt[ax][k][r];
+                        if y > bound {
+                            1
+                        } else if y < -bound {
+                            -1
+                        } else {
+                            0
+                        }
+                    } else if z >= bound && nu > T::ZERO {
+                        1
+                    } else if z <= -bound && nu < T::ZERO {
+                        -1
+                    } else {
+                        0
+                    };
+                }
             }
         }
-        self.refresh_w();
-        true
+    }
+
+    /// Whether residuals `r` meet the tolerances.
+    pub fn converged(&self, r: &Residuals<T>) -> bool {
+        let s = &self.settings;
+        r.prim <= s.eps_prim && r.dual <= s.eps_dual_abs + s.eps_dual_rel * r.dual_scale
+    }
+
+    /// Adapts ρ to residuals `r` (if the settings allow).
+    pub fn adapt(&mut self, r: &Residuals<T>) {
+        if self.settings.adapt_rho {
+            self.adapt_rho(r);
+        }
     }
 
     /// Washout weights, free response b and linear cost q of this step.
-    fn prepare(&mut self, refs: &References<T, N>) {
+    fn prepare_costs(&mut self, refs: &References<T, N>) {
         let p = &self.p;
         let zero_u = [[T::ZERO; NU]; N];
         for ax in 0..AXES {
-            let (w_s, w_t) = p.washout.weights(self.x0[ax][0], self.x0[ax][3]);
-            self.washout[ax] = (p.stage_scale * w_s, p.stage_scale * w_t);
             simulate(p, &self.x0[ax], &zero_u, &mut self.states);
             rows_of(p, &self.states, &mut self.b[ax]);
             // q = Σ_o W_o M_oᵀ (F_o x0 − r_o): the adjoint of the weighted free residuals.
@@ -463,31 +370,6 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         }
     }
 
-    fn cold_start(&mut self) {
-        self.u = [[[T::ZERO; NU]; N]; AXES];
-        self.lam = [[[T::ZERO; ROWS]; N]; AXES];
-        self.yt = self.b;
-        self.z = self.b;
-        self.project();
-        // The projection's dual step is not wanted here: start from λ = 0.
-        self.lam = [[[T::ZERO; ROWS]; N]; AXES];
-    }
-
-    /// Shifts the previous plan one stage forward, holding the last stage.
-    fn shift(&mut self) {
-        fn shift_one<A: Copy, const N: usize>(x: &mut [A; N]) {
-            x.rotate_left(1);
-            if N >= 2 {
-                x[N - 1] = x[N - 2];
-            }
-        }
-        for ax in 0..AXES {
-            shift_one(&mut self.u[ax]);
-            shift_one(&mut self.z[ax]);
-            shift_one(&mut self.lam[ax]);
-        }
-    }
-
     /// One ADMM iteration over both axes. False on a factorization that cannot be used.
     ///
     /// The x-update `ũ = K⁻¹(σu − q + Aᵀw)`, `w = ρ∘(z − b) − λ`, is the LQ problem whose
@@ -496,7 +378,7 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
     /// precomputed Riccati gains for the linear terms, and a forward sweep that yields ũ and
     /// its states, hence `A ũ + b`, at once. The forward sweep also over-relaxes; the proximal
     /// step then updates z, the duals and the next w in one more pass.
-    fn iterate(&mut self) -> bool {
+    pub fn iterate(&mut self) -> bool {
         let p = &self.p;
         let alpha = self.settings.alpha;
         let beta = T::ONE - alpha;
@@ -557,7 +439,7 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             p: &self.p,
             rho: &self.rho,
             rho_inv: &self.rho_inv,
-            soft: self.settings.soft_tilt_rate,
+            soft: self.soft,
             washout: self.washout,
         };
         prox.apply(&mut self.z, &self.yt, &mut self.lam, &mut self.w, &self.b);
@@ -580,7 +462,8 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
         }
     }
 
-    fn residuals(&mut self) -> Residuals<T> {
+    /// The residuals of the current iterate.
+    pub fn residuals(&mut self) -> Residuals<T> {
         let p = &self.p;
         let mut out = Residuals {
             prim: T::ZERO,
@@ -666,106 +549,6 @@ impl<'a, T: Real, const N: usize> Admm<'a, T, N> {
             self.level = best;
             self.set_rho();
             self.refresh_w();
-        }
-    }
-
-    /// The command limited so that the next state respects every bound it can, and whether
-    /// that was possible. Each stage-1 row is affine in one input of one chain, so the box
-    /// rows give an interval per input; the disc is an exact projection in the two jerks.
-    fn safe_command(&self, u: [[T; NU]; AXES]) -> ([[T; NU]; AXES], bool) {
-        let p = &self.p;
-        let a = &p.chain_a;
-        let b = &p.chain_b;
-        let soft = self.settings.soft_tilt_rate;
-        let mut out = u;
-        let mut feasible = true;
-        let free = |x: [T; 3]| -> [T; 3] {
-            [
-                a[0][0] * x[0] + a[0][1] * x[1] + a[0][2] * x[2],
-                a[1][1] * x[1] + a[1][2] * x[2],
-                a[2][2] * x[2],
-            ]
-        };
-        // Disc first (the boxes below are then exact, the disc up to their clamp).
-        let r = Row::SBrk as usize;
-        let spec = p.rows[r];
-        let gain = spec.c[0] * b[0] + spec.c[1] * b[1] + spec.c[2] * b[2];
-        let mut f = [T::ZERO; AXES];
-        for ax in 0..AXES {
-            let x = free([self.x0[ax][0], self.x0[ax][1], self.x0[ax][2]]);
-            f[ax] = spec.c[0] * x[0] + spec.c[1] * x[1] + spec.c[2] * x[2];
-        }
-        let s0 = f[0] + gain * out[0][0];
-        let s1 = f[1] + gain * out[1][0];
-        let norm = (s0 * s0 + s1 * s1).sqrt();
-        if norm > spec.bound && gain.abs() > T::ZERO {
-            let k = spec.bound / norm;
-            out[0][0] = (s0 * k - f[0]) / gain;
-            out[1][0] = (s1 * k - f[1]) / gain;
-        }
-        for ax in 0..AXES {
-            for chain in 0..NU {
-                let o = 3 * chain;
-                let x = free([self.x0[ax][o], self.x0[ax][o + 1], self.x0[ax][o + 2]]);
-                let (mut lo, mut hi) = (T::of(-f64::MAX), T::of(f64::MAX));
-                for (ri, spec) in p.rows.iter().enumerate() {
-                    if spec.chain.index() != chain
-                        || ri == Row::SBrk as usize
-                        || (soft && ri == Row::Omega as usize)
-                    {
-                        continue;
-                    }
-                    let g = spec.c[0] * b[0] + spec.c[1] * b[1] + spec.c[2] * b[2];
-                    let fr = spec.c[0] * x[0] + spec.c[1] * x[1] + spec.c[2] * x[2];
-                    if g.abs() > T::ZERO {
-                        let (l, h) = ((-spec.bound - fr) / g, (spec.bound - fr) / g);
-                        let (l, h) = if g > T::ZERO { (l, h) } else { (h, l) };
-                        lo = lo.max(l);
-                        hi = hi.min(h);
-                    } else if fr.abs() > spec.bound {
-                        feasible = false;
-                    }
-                }
-                if lo > hi {
-                    feasible = false;
-                    out[ax][chain] = T::of(0.5) * (lo + hi);
-                } else {
-                    out[ax][chain] = out[ax][chain].clamp_to(lo, hi);
-                }
-            }
-        }
-        (out, feasible)
-    }
-
-    /// A command when the solve cannot be used: the previous plan's next move (zero jerk on
-    /// a cold start), limited like any other.
-    fn fallback(&mut self, x0: &[[T; NX]; AXES], status: StepStatus) -> StepOutput<T> {
-        let finite_state = x0.iter().flatten().all(|v| v.is_finite());
-        if finite_state {
-            self.x0 = *x0;
-        }
-        let mut u = [[T::ZERO; NU]; AXES];
-        if self.planned && N >= 2 {
-            for (ax, uax) in u.iter_mut().enumerate() {
-                let next = self.u[ax][1];
-                if next.iter().all(|v| v.is_finite()) {
-                    *uax = next;
-                }
-            }
-        }
-        self.planned = false;
-        let command = if finite_state {
-            self.safe_command(u).0
-        } else {
-            u
-        };
-        StepOutput {
-            command,
-            status,
-            iterations: 0,
-            prim_res: T::ZERO,
-            dual_res: T::ZERO,
-            polished: false,
         }
     }
 }
@@ -862,13 +645,6 @@ impl<T: Real, const N: usize> Prox<'_, T, N> {
             }
         }
     }
-}
-
-struct Residuals<T> {
-    prim: T,
-    dual: T,
-    dual_scale: T,
-    prim_scale: T,
 }
 
 #[inline]

@@ -1,0 +1,133 @@
+//! Experiment: the hybrid step along a closed loop, against Clarabel on every `EVERY`-th step.
+//!
+//! `cargo run --release --example hybrid_probe -- SCENARIO N ALG [EVERY] [soft]`
+use mca::plant::{ModelPlant, Plant};
+use mca::{reference_solver, scenario, split};
+use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
+use mca_runtime::solver::{References, Settings, Solver};
+
+fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
+    let tuning = Tuning::default();
+    let drive = scenario::load(name, tuning.dt).unwrap();
+    let scale: f64 = std::env::var("SCALE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(drive.default_scale);
+    let refs = split::references(&drive, scale, &tuning.filter);
+    let form = Formulation::new(&tuning, alg, N).with_soft_tilt_rate(soft);
+    let problem = mca::online::hand_built(&form).unwrap();
+    let mut settings = Settings {
+        soft_tilt_rate: soft,
+        ..Settings::default()
+    };
+    let envf = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(v) = envf("TOL_P") {
+        settings.kkt.primal = v;
+    }
+    if let Some(v) = envf("TOL_D") {
+        settings.kkt.dual = v;
+    }
+    if let Some(v) = envf("TOL_S") {
+        settings.kkt.stationarity = v;
+    }
+    if let Some(v) = envf("BUDGET") {
+        settings.work_budget = v as u32;
+    }
+    if std::env::var("MODE").is_ok_and(|m| m == "admm") {
+        settings.mode = mca_runtime::Mode::Admm;
+    }
+    if std::env::var("MODE").is_ok_and(|m| m == "admm_only") {
+        settings.mode = mca_runtime::Mode::Admm;
+        settings.refine_admm = false;
+    }
+    let mut solver = Box::new(Solver::<f64, N>::new(problem, settings).unwrap());
+    let mut r = Box::new(References::<f64, N>::default());
+    let mut plant = ModelPlant::new(tuning.dt);
+    let (mut solves, mut hits, mut fails, mut worst_gap, mut worst_viol) =
+        (vec![], 0usize, 0usize, 0f64, 0f64);
+    let mut times = vec![];
+    let mut joint = 0usize;
+    let mut admm_iters = 0usize;
+    let mut paths = std::collections::BTreeMap::new();
+    for i in 0..drive.len() {
+        let out = plant.output();
+        let input = StepInput {
+            x0: [out[0].state(), out[1].state()],
+            preview: [refs[0].preview(i, N), refs[1].preview(i, N)],
+        };
+        for ax in 0..2 {
+            for k in 0..N {
+                r.f[ax][k] = input.preview[ax].f[k];
+                r.a[ax][k] = input.preview[ax].a[k];
+                r.g[ax][k] = input.preview[ax].g[k];
+            }
+        }
+        let t = std::time::Instant::now();
+        let step = solver.step(&input.x0, &r);
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        solves.push(step.stats.refine.solves);
+        admm_iters += step.stats.admm_iterations as usize;
+        *paths
+            .entry(format!("{:?}", step.stats.path))
+            .or_insert(0usize) += 1;
+        joint += step.stats.refine.joint_solves as usize;
+        hits += step.stats.shifted_hit as usize;
+        if !step.status.is_solved() {
+            fails += 1;
+            if fails < 10 {
+                println!("step {i}: {:?} {:?}", step.status, step.stats);
+            }
+        }
+        if every > 0 && i % every == 0 && step.status.is_solved() {
+            let plan: Vec<f64> = solver
+                .inputs()
+                .iter()
+                .flat_map(|ax| ax.iter().flatten().copied())
+                .collect();
+            let qp = form.condensed(&input);
+            let z = mca::export::full_solution(&form, &input, &plan);
+            let rs = reference_solver::solve_qp(&qp, &tuning.reference_solver);
+            let obj = qp.objective(&z);
+            // The measure: relative beyond Clarabel's 1e-9 absolute.
+            let gap = ((obj - rs.objective).abs() - 1e-9).max(0.0) / rs.objective.abs().max(1e-12);
+            let viol = qp.max_violation(&z);
+            worst_gap = worst_gap.max(gap.abs());
+            worst_viol = worst_viol.max(viol);
+            if gap > 1e-6 || viol > 1e-7 {
+                println!("step {i}: gap {gap:.2e} viol {viol:.2e} ref {:?} obj {obj:.6e} ref {:.6e} path {:?}", rs.status, rs.objective, step.stats.path);
+            }
+        }
+        plant.step(step.command);
+    }
+    println!("paths {paths:?}; admm iterations {admm_iters}");
+    solves.sort();
+    times.sort_by(f64::total_cmp);
+    let q = |v: &Vec<u32>, p: f64| v[((v.len() - 1) as f64 * p) as usize];
+    let qt = |p: f64| times[((times.len() - 1) as f64 * p) as usize];
+    println!(
+        "{name} N={N} {} soft={soft}: steps {} shifted hits {hits} fails {fails}; solves median {} p99 {} max {}; joint {joint}; time median {:.1} p99 {:.1} max {:.1} us; worst gap {worst_gap:.2e} viol {worst_viol:.2e}",
+        alg.as_str(),
+        drive.len(),
+        q(&solves, 0.5),
+        q(&solves, 0.99),
+        q(&solves, 1.0),
+        qt(0.5),
+        qt(0.99),
+        qt(1.0)
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let name = args.get(1).map(|s| s.as_str()).unwrap_or("step");
+    let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(40);
+    let alg = Algorithm::parse(args.get(3).map(|s| s.as_str()).unwrap_or("fs")).unwrap();
+    let every: usize = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(50);
+    let soft = args.get(5).is_some_and(|s| s == "soft");
+    match n {
+        25 => run::<25>(name, alg, every, soft),
+        40 => run::<40>(name, alg, every, soft),
+        150 => run::<150>(name, alg, every, soft),
+        _ => panic!("N"),
+    }
+}

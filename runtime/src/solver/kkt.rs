@@ -1,0 +1,351 @@
+//! The optimality check of a plan, and the working-set step it suggests.
+//!
+//! A plan is accepted only if it satisfies the complete KKT conditions of the step's problem
+//! (the true disc, not its half-planes):
+//!
+//! - **primal**: every hard row within its limit, every held row on it, the braking point
+//!   inside the disc and on the circle where the disc is held; in the soft tilt-rate mode,
+//!   the excess penalty active exactly where |ω| exceeds its threshold;
+//! - **dual**: every held limit's multiplier of its limit's sign (ν ≥ 0 on the disc);
+//! - **stationarity**: `R u_k + Bᵀλ_{k+1} = 0` at every stage, with the costate
+//!   `λ_{k+1} = ∇ℓ_k(x_{k+1}) + Σ μ_r c_r + ν_k s_k/|s_k| c_brk + Aᵀλ_{k+2}` built from the true
+//!   cost gradient and the disc's true normal.
+//!
+//! Each is measured relative to its natural scale (the limit, the largest multiplier, the
+//! largest term of the stationarity sum) and compared with [`KktTolerances`]. Convex problem,
+//! so a plan that passes is the optimum to those tolerances.
+//!
+//! The working-set step (a primal-dual active-set step, Hintermüller, Ito and Kunisch 2002):
+//! drop every held limit whose multiplier has the wrong sign, add every free limit the plan
+//! crosses, and set the soft tilt-rate penalty where the excess is; many rows change at once.
+
+use super::dense::ChainModel;
+use super::plan::Plan;
+use super::stage_problem::{StageProblem, DISC, OMEGA};
+use super::working_set::WorkingSet;
+use crate::problem::{AXES, NU, NX, ROWS};
+use crate::real::Real;
+
+/// Tolerances of the KKT check (documented defaults in [`KktTolerances::for_precision`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KktTolerances<T> {
+    /// Primal: how far a row may be outside its limit, or a held row off it, as a fraction of
+    /// the limit (the disc: of its radius).
+    pub primal: T,
+    /// Dual: how far a held limit's multiplier may have the wrong sign, as a fraction of the
+    /// largest multiplier of the plan.
+    pub dual: T,
+    /// Stationarity: the largest residual `|R u_k + Bᵀλ_{k+1}|` as a fraction of the largest
+    /// term in it.
+    pub stationarity: T,
+}
+
+impl<T: Real> KktTolerances<T> {
+    /// f64 (where `T` resolves 1 + 1e-10): primal 1e-9, dual 1e-9, stationarity 1e-8;
+    /// f32: primal 2e-5, dual 1e-4, stationarity 1e-3 (a few hundred rounding units of the
+    /// recursion over the horizon).
+    pub fn for_precision() -> Self {
+        if T::ONE + T::of(1e-10) != T::ONE {
+            Self {
+                primal: T::of(1e-9),
+                dual: T::of(1e-9),
+                stationarity: T::of(1e-8),
+            }
+        } else {
+            Self {
+                primal: T::of(2e-5),
+                dual: T::of(1e-4),
+                stationarity: T::of(1e-3),
+            }
+        }
+    }
+}
+
+/// The measured KKT residuals of a plan, each relative to its scale.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Kkt<T> {
+    /// Worst primal violation (fraction of the limit).
+    pub primal: T,
+    /// Worst wrong-signed multiplier (fraction of the largest multiplier).
+    pub dual: T,
+    /// Worst stationarity residual (fraction of the largest term).
+    pub stationarity: T,
+    /// The largest multiplier (the dual scale).
+    pub mu_scale: T,
+    /// Of the primal residual: the held disc stages' distance from the circle.
+    pub off_circle: T,
+}
+
+impl<T: Real> Kkt<T> {
+    /// Whether every condition holds to `tol`.
+    pub fn holds(&self, tol: &KktTolerances<T>) -> bool {
+        self.primal <= tol.primal && self.dual <= tol.dual && self.stationarity <= tol.stationarity
+    }
+
+    /// Whether the plan is feasible (primal only).
+    pub fn feasible(&self, tol: &KktTolerances<T>) -> bool {
+        self.primal <= tol.primal
+    }
+}
+
+fn ratio<T: Real>(x: T, scale: T) -> T {
+    x / scale.max(T::of(1e-30))
+}
+
+/// Measures the KKT conditions of `plan` for working set `ws`.
+pub fn check<T: Real, const N: usize>(
+    sp: &StageProblem<'_, '_, T, N>,
+    chain: &ChainModel<T>,
+    ws: &WorkingSet<N>,
+    plan: &Plan<T, N>,
+) -> Kkt<T> {
+    let p = sp.p;
+    let mut out = Kkt::default();
+    let mut mu_scale = T::ZERO;
+    for k in 0..N {
+        for ax in 0..AXES {
+            for r in 0..ROWS {
+                if ws.side[ax][k][r] != 0 && sp.is_hard_box(r) {
+                    mu_scale = mu_scale.max(plan.mu[ax][k][r].abs());
+                }
+            }
+        }
+        if ws.disc[k] {
+            mu_scale = mu_scale.max(plan.nu[k].abs());
+        }
+    }
+    out.mu_scale = mu_scale;
+    let radius = p.rows[DISC].bound;
+    for k in 0..N {
+        let s = plan.braking_point(k);
+        let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+        let mut primal = ratio(norm - radius, radius);
+        if ws.disc[k] {
+            out.off_circle = out.off_circle.max(ratio((norm - radius).abs(), radius));
+            primal = primal.max(ratio(radius - norm, radius));
+            out.dual = out.dual.max(ratio(-plan.nu[k], mu_scale));
+        }
+        out.primal = out.primal.max(primal);
+        for ax in 0..AXES {
+            for r in 0..ROWS {
+                if r == DISC {
+                    continue;
+                }
+                let (y, b, side) = (plan.y[ax][k][r], p.rows[r].bound, ws.side[ax][k][r]);
+                let v = if sp.is_hard_box(r) {
+                    let mut v = ratio(y.abs() - b, b);
+                    if side != 0 {
+                        let target = if side > 0 { b } else { -b };
+                        v = v.max(ratio((y - target).abs(), b));
+                        let signed = if side > 0 {
+                            plan.mu[ax][k][r]
+                        } else {
+                            -plan.mu[ax][k][r]
+                        };
+                        out.dual = out.dual.max(ratio(-signed, mu_scale));
+                    }
+                    v
+                } else if side != 0 {
+                    // Soft ω: the penalty is on where the excess is.
+                    let signed = if side > 0 { y } else { -y };
+                    ratio(b - signed, b)
+                } else {
+                    ratio(y.abs() - b, b)
+                };
+                out.primal = out.primal.max(v);
+            }
+        }
+    }
+    out.stationarity = stationarity(sp, chain, ws, plan);
+    out
+}
+
+/// The largest `|R u_k + Bᵀλ_{k+1}|` relative to the largest of its three terms (input
+/// cost, cost costate, constraint costate).
+fn stationarity<T: Real, const N: usize>(
+    sp: &StageProblem<'_, '_, T, N>,
+    chain: &ChainModel<T>,
+    ws: &WorkingSet<N>,
+    plan: &Plan<T, N>,
+) -> T {
+    let p = sp.p;
+    let rows: [[T; NX]; ROWS] = core::array::from_fn(|r| sp.row_vector(r));
+    let (mut worst, mut scale) = (T::ZERO, T::ZERO);
+    for ax in 0..AXES {
+        let mut lam_cost = [T::ZERO; NX];
+        let mut lam_con = [T::ZERO; NX];
+        for k in (0..N).rev() {
+            let g = sp.stage_gradient(ax, k, &plan.x[ax][k]);
+            let mut con = [T::ZERO; NX];
+            for r in 0..ROWS {
+                if r != DISC && ws.side[ax][k][r] != 0 && sp.is_hard_box(r) {
+                    let mu = plan.mu[ax][k][r];
+                    for i in 0..NX {
+                        con[i] += mu * rows[r][i];
+                    }
+                }
+            }
+            if ws.disc[k] {
+                let s = plan.braking_point(k);
+                let norm = (s[0] * s[0] + s[1] * s[1]).sqrt().max(T::of(1e-30));
+                let w = plan.nu[k] * s[ax] / norm;
+                for i in 0..NX {
+                    con[i] += w * rows[DISC][i];
+                }
+            }
+            let at_cost = chain.phi_a(&lam_cost);
+            let at_con = chain.phi_a(&lam_con);
+            for i in 0..NX {
+                lam_cost[i] = g[i] + at_cost[i];
+                lam_con[i] = con[i] + at_con[i];
+            }
+            let bc: [T; NU] = chain.phi_b(&lam_cost);
+            let bn: [T; NU] = chain.phi_b(&lam_con);
+            for m in 0..NU {
+                let ru = p.input_weight[m] * plan.u[ax][k][m];
+                worst = worst.max((ru + bc[m] + bn[m]).abs());
+                scale = scale.max(ru.abs()).max(bc[m].abs()).max(bn[m].abs());
+            }
+        }
+    }
+    ratio(worst, scale)
+}
+
+/// What a working-set step changed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Changes {
+    /// Limits (rows and disc stages) added.
+    pub added: u32,
+    /// Limits dropped.
+    pub dropped: u32,
+    /// Soft tilt-rate sides changed.
+    pub soft: u32,
+}
+
+impl Changes {
+    /// Whether anything changed.
+    pub fn any(&self) -> bool {
+        self.added + self.dropped + self.soft > 0
+    }
+}
+
+/// How many limits a working-set step may change.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepSize {
+    /// Every wrong-signed and every crossed limit at once (the primal-dual step).
+    All,
+    /// Only the worst one (a cautious step after a cycle or an infeasible set).
+    One,
+}
+
+/// The primal-dual working-set step from `plan`: drops held limits with wrong-signed
+/// multipliers, adds crossed free limits, and moves the soft tilt-rate penalty to where the
+/// excess is.
+pub fn update<T: Real, const N: usize>(
+    sp: &StageProblem<'_, '_, T, N>,
+    ws: &mut WorkingSet<N>,
+    plan: &Plan<T, N>,
+    kkt: &Kkt<T>,
+    tol: &KktTolerances<T>,
+    size: StepSize,
+) -> Changes {
+    let p = sp.p;
+    let radius = p.rows[DISC].bound;
+    let wrong = |mu: T| -mu > tol.dual * kkt.mu_scale;
+    let mut changes = Changes::default();
+    // The worst candidate for StepSize::One: (badness, what).
+    #[derive(Clone, Copy)]
+    enum Edit {
+        Row(usize, usize, usize, i8),
+        Disc(usize, bool),
+    }
+    let mut worst: Option<(T, Edit)> = None;
+    let consider = |badness: T, edit: Edit, worst: &mut Option<(T, Edit)>| {
+        if worst.map_or(true, |(b, _)| badness > b) {
+            *worst = Some((badness, edit));
+        }
+    };
+    let apply = |edit: Edit, ws: &mut WorkingSet<N>, changes: &mut Changes| match edit {
+        Edit::Row(ax, k, r, side) => {
+            let old = ws.side[ax][k][r];
+            ws.side[ax][k][r] = side;
+            if !sp.is_hard_box(r) {
+                changes.soft += 1;
+            } else if side == 0 {
+                changes.dropped += 1;
+            } else if old == 0 {
+                changes.added += 1;
+            }
+        }
+        Edit::Disc(k, on) => {
+            ws.disc[k] = on;
+            if on {
+                changes.added += 1;
+            } else {
+                changes.dropped += 1;
+            }
+        }
+    };
+    for k in 0..N {
+        let s = plan.braking_point(k);
+        let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+        let edit = if ws.disc[k] && wrong(plan.nu[k]) {
+            Some((ratio(-plan.nu[k], kkt.mu_scale), Edit::Disc(k, false)))
+        } else if !ws.disc[k] && norm > radius * (T::ONE + tol.primal) {
+            Some((ratio(norm - radius, radius), Edit::Disc(k, true)))
+        } else {
+            None
+        };
+        if let Some((bad, e)) = edit {
+            match size {
+                StepSize::All => apply(e, ws, &mut changes),
+                StepSize::One => consider(bad, e, &mut worst),
+            }
+        }
+        for ax in 0..AXES {
+            for r in 0..ROWS {
+                if r == DISC {
+                    continue;
+                }
+                let (y, b, side) = (plan.y[ax][k][r], p.rows[r].bound, ws.side[ax][k][r]);
+                let edit = if sp.is_hard_box(r) {
+                    let mu = plan.mu[ax][k][r];
+                    let signed = if side > 0 { mu } else { -mu };
+                    if side != 0 && wrong(signed) {
+                        Some((ratio(-signed, kkt.mu_scale), Edit::Row(ax, k, r, 0)))
+                    } else if side == 0 && y.abs() > b * (T::ONE + tol.primal) {
+                        let s = if y > T::ZERO { 1 } else { -1 };
+                        Some((ratio(y.abs() - b, b), Edit::Row(ax, k, r, s)))
+                    } else {
+                        None
+                    }
+                } else {
+                    // Soft ω: on where the excess is (kept within the tolerance band).
+                    debug_assert_eq!(r, OMEGA);
+                    let band = b * tol.primal;
+                    let want = if y > b + band {
+                        1
+                    } else if y < -b - band {
+                        -1
+                    } else if y.abs() < b - band {
+                        0
+                    } else {
+                        side
+                    };
+                    (want != side)
+                        .then(|| (ratio((y.abs() - b).abs(), b), Edit::Row(ax, k, r, want)))
+                };
+                if let Some((bad, e)) = edit {
+                    match size {
+                        StepSize::All => apply(e, ws, &mut changes),
+                        StepSize::One => consider(bad, e, &mut worst),
+                    }
+                }
+            }
+        }
+    }
+    if let Some((_, e)) = worst {
+        apply(e, ws, &mut changes);
+    }
+    changes
+}

@@ -1,0 +1,275 @@
+//! A plan over the horizon and how it is obtained from a working set: the inputs, the
+//! predicted states and rows, and the multipliers of the held limits.
+//!
+//! Without the disc in the working set the axes are separate problems (6 states, 2 inputs
+//! each); with it, one problem of both axes (12 states, 4 inputs), the disc at each held
+//! stage replaced by its supporting half-plane `n_k·s_brk,k = R`. The stage cost then also
+//! carries the circle's curvature in the Lagrangian, `½ κ_k (t_k·s_brk,k)²` with the tangent
+//! `t_k` and `κ_k = ν_k/|s̄_k|` at the point s̄_k the half-plane was taken at, so that
+//! turning the half-planes to the new point is a Newton (SQP) step on `|s_brk| = R`.
+
+use super::dense::ChainModel;
+use super::equality_lq::{Equalities, Equality, EqualityLq, LqError, Tolerances};
+use super::stage_problem::{StageProblem, DISC, OMEGA};
+use super::working_set::WorkingSet;
+use crate::problem::{AXES, NU, NX, ROWS};
+use crate::real::Real;
+
+/// Equalities per stage the one-axis solve holds (at most one per state).
+const AXIS_EQUALITIES: usize = NX;
+/// Equalities per stage the two-axis solve holds.
+const JOINT_EQUALITIES: usize = 8;
+/// States of the two-axis problem.
+const JOINT_X: usize = AXES * NX;
+/// Inputs of the two-axis problem.
+const JOINT_U: usize = AXES * NU;
+
+/// A plan: inputs, states x_{k+1}, rows and multipliers, per axis and stage.
+#[derive(Clone, Copy, Debug)]
+pub struct Plan<T, const N: usize> {
+    /// Inputs `[j, j_ang]`.
+    pub u: [[[T; NU]; N]; AXES],
+    /// States after each input.
+    pub x: [[[T; NX]; N]; AXES],
+    /// Row values of those states.
+    pub y: [[[T; ROWS]; N]; AXES],
+    /// Multipliers of the held box rows, positive at an upper limit (0 for free rows).
+    pub mu: [[[T; ROWS]; N]; AXES],
+    /// Multipliers of the held disc stages (≥ 0 at the optimum; 0 where free).
+    pub nu: [T; N],
+}
+
+impl<T: Real, const N: usize> Default for Plan<T, N> {
+    fn default() -> Self {
+        Self {
+            u: [[[T::ZERO; NU]; N]; AXES],
+            x: [[[T::ZERO; NX]; N]; AXES],
+            y: [[[T::ZERO; ROWS]; N]; AXES],
+            mu: [[[T::ZERO; ROWS]; N]; AXES],
+            nu: [T::ZERO; N],
+        }
+    }
+}
+
+impl<T: Real, const N: usize> Plan<T, N> {
+    /// The braking point `(s_brk,long, s_brk,lat)` of stage k.
+    pub fn braking_point(&self, k: usize) -> [T; AXES] {
+        [self.y[0][k][DISC], self.y[1][k][DISC]]
+    }
+}
+
+/// Where the disc's half-planes are taken: the outward normal and the curvature weight per
+/// stage.
+#[derive(Clone, Copy, Debug)]
+pub struct DiscLinearization<T, const N: usize> {
+    /// Unit outward normal `n_k`.
+    pub normal: [[T; AXES]; N],
+    /// `κ_k = ν_k / |s̄_k|` (0 until a multiplier is known).
+    pub kappa: [T; N],
+}
+
+impl<T: Real, const N: usize> Default for DiscLinearization<T, N> {
+    fn default() -> Self {
+        Self {
+            normal: [[T::ONE, T::ZERO]; N],
+            kappa: [T::ZERO; N],
+        }
+    }
+}
+
+impl<T: Real, const N: usize> DiscLinearization<T, N> {
+    /// Takes stage k's half-plane at the point `s` with multiplier `nu`; false if `s` is
+    /// the centre (no direction).
+    pub fn take_at(&mut self, k: usize, s: [T; AXES], nu: T) -> bool {
+        let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+        if !(norm > T::ZERO) {
+            return false;
+        }
+        self.normal[k] = [s[0] / norm, s[1] / norm];
+        self.kappa[k] = nu.max(T::ZERO) / norm;
+        true
+    }
+
+    /// The linearisation one sample later (as [`WorkingSet::shifted`]).
+    pub fn shifted(&self) -> Self {
+        let mut out = *self;
+        out.normal.rotate_left(1);
+        out.kappa.rotate_left(1);
+        if N >= 2 {
+            out.normal[N - 1] = out.normal[N - 2];
+            out.kappa[N - 1] = out.kappa[N - 2];
+        }
+        out
+    }
+}
+
+/// The workspace that turns a working set into its plan.
+#[derive(Clone, Debug)]
+pub struct PlanSolver<T, const N: usize> {
+    axis: EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>,
+    joint: EqualityLq<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES>,
+    chain: ChainModel<T>,
+    tol: Tolerances<T>,
+}
+
+impl<T: Real, const N: usize> PlanSolver<T, N> {
+    /// A workspace for the chain model `chain` (the problem's A and B).
+    pub fn new(chain: ChainModel<T>, tol: Tolerances<T>) -> Self {
+        Self {
+            axis: EqualityLq::default(),
+            joint: EqualityLq::default(),
+            chain,
+            tol,
+        }
+    }
+
+    /// The plan of `ws` (the disc linearised by `lin`) into `plan`.
+    pub fn solve(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &WorkingSet<N>,
+        lin: &DiscLinearization<T, N>,
+        plan: &mut Plan<T, N>,
+    ) -> Result<(), LqError> {
+        if ws.holds_disc() {
+            self.solve_joint(sp, ws, lin, plan)
+        } else {
+            for ax in 0..AXES {
+                self.solve_axis(sp, ws, ax, plan)?;
+            }
+            plan.nu = [T::ZERO; N];
+            Ok(())
+        }
+    }
+
+    fn solve_axis(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &WorkingSet<N>,
+        ax: usize,
+        plan: &mut Plan<T, N>,
+    ) -> Result<(), LqError> {
+        let side = &ws.side[ax];
+        let r = sp.p.input_weight;
+        let lq = &mut self.axis;
+        lq.factor(
+            &self.chain,
+            &r,
+            &self.tol,
+            |k, q, l| sp.add_stage_cost(ax, k, side[k][OMEGA], 0, q, l),
+            |k, list| push_rows(sp, &side[k], 0, list),
+        )?;
+        lq.solve(&self.chain, &sp.x0[ax], &self.tol)?;
+        for k in 0..N {
+            plan.u[ax][k] = lq.u[k];
+            plan.x[ax][k] = lq.x[k];
+            plan.y[ax][k] = sp.rows_of(&lq.x[k]);
+            let mut next = 0;
+            for r in 0..ROWS {
+                plan.mu[ax][k][r] = if sp.is_hard_box(r) && side[k][r] != 0 {
+                    next += 1;
+                    lq.mu[k][next - 1]
+                } else {
+                    T::ZERO
+                };
+            }
+        }
+        Ok(())
+    }
+
+    fn solve_joint(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &WorkingSet<N>,
+        lin: &DiscLinearization<T, N>,
+        plan: &mut Plan<T, N>,
+    ) -> Result<(), LqError> {
+        let iw = sp.p.input_weight;
+        let r = [iw[0], iw[1], iw[0], iw[1]];
+        let c = sp.row_vector(DISC);
+        let radius = sp.p.rows[DISC].bound;
+        // The functional n₀ s_brk,long + n₁ s_brk,lat on the joint state.
+        let both = |n: [T; AXES]| -> [T; JOINT_X] {
+            let mut g = [T::ZERO; JOINT_X];
+            for ax in 0..AXES {
+                for i in 0..NX {
+                    g[NX * ax + i] = n[ax] * c[i];
+                }
+            }
+            g
+        };
+        let lq = &mut self.joint;
+        lq.factor(
+            &self.chain,
+            &r,
+            &self.tol,
+            |k, q, l| {
+                for ax in 0..AXES {
+                    sp.add_stage_cost(ax, k, ws.side[ax][k][OMEGA], NX * ax, q, l);
+                }
+                if ws.disc[k] && lin.kappa[k] > T::ZERO {
+                    let n = lin.normal[k];
+                    let tau = both([-n[1], n[0]]);
+                    let kappa = lin.kappa[k];
+                    for i in 0..JOINT_X {
+                        for j in 0..JOINT_X {
+                            q[i][j] += kappa * tau[i] * tau[j];
+                        }
+                    }
+                }
+            },
+            |k, list| {
+                (0..AXES).all(|ax| push_rows(sp, &ws.side[ax][k], NX * ax, list))
+                    && (!ws.disc[k]
+                        || list.push(Equality {
+                            phi: both(lin.normal[k]),
+                            d: radius,
+                        }))
+            },
+        )?;
+        let x0: [T; JOINT_X] = core::array::from_fn(|i| sp.x0[i / NX][i % NX]);
+        lq.solve(&self.chain, &x0, &self.tol)?;
+        for k in 0..N {
+            let mut next = 0;
+            for ax in 0..AXES {
+                plan.u[ax][k] = [lq.u[k][NU * ax], lq.u[k][NU * ax + 1]];
+                plan.x[ax][k] = core::array::from_fn(|i| lq.x[k][NX * ax + i]);
+                plan.y[ax][k] = sp.rows_of(&plan.x[ax][k]);
+                for r in 0..ROWS {
+                    plan.mu[ax][k][r] = if sp.is_hard_box(r) && ws.side[ax][k][r] != 0 {
+                        next += 1;
+                        lq.mu[k][next - 1]
+                    } else {
+                        T::ZERO
+                    };
+                }
+            }
+            plan.nu[k] = if ws.disc[k] { lq.mu[k][next] } else { T::ZERO };
+        }
+        Ok(())
+    }
+}
+
+/// Pushes the held hard box rows of one axis and stage (functionals at state offset `o`);
+/// false if the list is full.
+fn push_rows<T: Real, const N: usize, const S: usize, const P: usize>(
+    sp: &StageProblem<'_, '_, T, N>,
+    side: &[i8; ROWS],
+    o: usize,
+    list: &mut Equalities<T, S, P>,
+) -> bool {
+    for (r, &sd) in side.iter().enumerate() {
+        if sd == 0 || !sp.is_hard_box(r) {
+            continue;
+        }
+        let c = sp.row_vector(r);
+        let mut phi = [T::ZERO; S];
+        phi[o..o + NX].copy_from_slice(&c);
+        let b = sp.p.rows[r].bound;
+        let d = if sd > 0 { b } else { -b };
+        if !list.push(Equality { phi, d }) {
+            return false;
+        }
+    }
+    true
+}

@@ -1,0 +1,203 @@
+//! The step's problem in stage form, as the active-set solve and the KKT check read it.
+//!
+//! Per axis, with the state `x_{k+1} = [s, v, a, θ, ω, α]` after input `u_k = [j, j_ang]`:
+//!
+//! ```text
+//! stage cost   ½ Σ_o W_o (c_o·x_{k+1} − r_{o,k})² + ½ w_s s² + ½ w_θ θ² + ½ uᵀR u
+//!              + ½ w_δ max(0, |ω| − ω_th)²                          (soft tilt-rate mode)
+//! rows         y_r = c_r·x_{k+1},  |y_r| ≤ b_r,   ‖(s_brk,long, s_brk,lat)‖ ≤ R
+//! ```
+//!
+//! with the weights as the generator stores them (already times 2/N) and the washout
+//! weights of this step, evaluated once from the measured state.
+
+use crate::problem::{Problem, Row, Target, AXES, NU, NX, ROWS};
+use crate::real::Real;
+use crate::solver::References;
+
+/// Column of the braking row.
+pub const DISC: usize = Row::SBrk as usize;
+/// Column of the tilt-rate row.
+pub const OMEGA: usize = Row::Omega as usize;
+
+/// One step's data: the generated problem, the measured state, the references and this
+/// step's washout weights.
+#[derive(Clone, Copy)]
+pub struct StageProblem<'s, 'p, T, const N: usize> {
+    /// The generated problem.
+    pub p: &'s Problem<'p, T>,
+    /// Measured state per axis.
+    pub x0: &'s [[T; NX]; AXES],
+    /// References over the horizon.
+    pub refs: &'s References<T, N>,
+    /// `(2/N·w_s, 2/N·w_θ)` per axis.
+    pub washout: [(T, T); AXES],
+    /// Whether the tilt-rate bound is soft.
+    pub soft: bool,
+    /// `Σ_o W_o c_o c_oᵀ`, the tracking Hessian of one stage.
+    pub tracking: &'s [[T; NX]; NX],
+}
+
+/// `Σ_o W_o c_o c_oᵀ` of a problem.
+pub fn tracking_hessian<T: Real>(p: &Problem<'_, T>) -> [[T; NX]; NX] {
+    let mut t = [[T::ZERO; NX]; NX];
+    for o in &p.outputs {
+        for i in 0..NX {
+            for j in 0..NX {
+                t[i][j] += o.weight * o.c[i] * o.c[j];
+            }
+        }
+    }
+    t
+}
+
+/// The washout weights `(2/N·w_s, 2/N·w_θ)` per axis at the measured state.
+pub fn washout_weights<T: Real>(p: &Problem<'_, T>, x0: &[[T; NX]; AXES]) -> [(T, T); AXES] {
+    core::array::from_fn(|ax| {
+        let (w_s, w_t) = p.washout.weights(x0[ax][0], x0[ax][3]);
+        (p.stage_scale * w_s, p.stage_scale * w_t)
+    })
+}
+
+impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
+    /// Row r's functional on the axis state `[s, v, a, θ, ω, α]`.
+    pub fn row_vector(&self, r: usize) -> [T; NX] {
+        let spec = &self.p.rows[r];
+        let o = 3 * spec.chain.index();
+        let mut c = [T::ZERO; NX];
+        c[o..o + 3].copy_from_slice(&spec.c);
+        c
+    }
+
+    /// The slack weight `2/N·w_δ`.
+    pub fn w_delta(&self) -> T {
+        self.p.stage_scale * self.p.w_delta
+    }
+
+    /// Whether row r is a hard limit in this step (every box row but a soft ω; not the disc).
+    pub fn is_hard_box(&self, r: usize) -> bool {
+        r != DISC && !(self.soft && r == OMEGA)
+    }
+
+    /// The reference of output o's target at stage k.
+    fn reference(&self, ax: usize, target: Target, k: usize) -> T {
+        match target {
+            Target::F => self.refs.f[ax][k],
+            Target::A => self.refs.a[ax][k],
+            Target::G => self.refs.g[ax][k],
+        }
+    }
+
+    /// Adds the smooth stage cost of x_{k+1} of axis `ax` (tracking and washout, and the
+    /// soft tilt-rate penalty on `soft_side`) to the block matrices at state offset `o`.
+    pub fn add_stage_cost<const S: usize>(
+        &self,
+        ax: usize,
+        k: usize,
+        soft_side: i8,
+        o: usize,
+        q: &mut [[T; S]; S],
+        l: &mut [T; S],
+    ) {
+        for i in 0..NX {
+            for j in 0..NX {
+                q[o + i][o + j] += self.tracking[i][j];
+            }
+        }
+        let (w_s, w_t) = self.washout[ax];
+        q[o][o] += w_s;
+        q[o + 3][o + 3] += w_t;
+        for out in &self.p.outputs {
+            let wr = out.weight * self.reference(ax, out.target, k);
+            for i in 0..NX {
+                l[o + i] -= wr * out.c[i];
+            }
+        }
+        if self.soft && soft_side != 0 {
+            // ½ w_δ (ω − σ ω_th)² on the side the excess is on.
+            let c = self.row_vector(OMEGA);
+            let w = self.w_delta();
+            let target = if soft_side > 0 {
+                self.p.rows[OMEGA].bound
+            } else {
+                -self.p.rows[OMEGA].bound
+            };
+            for i in 0..NX {
+                for j in 0..NX {
+                    q[o + i][o + j] += w * c[i] * c[j];
+                }
+                l[o + i] -= w * target * c[i];
+            }
+        }
+    }
+
+    /// The gradient of the true stage cost (no working set) at the state `x` of stage k.
+    pub fn stage_gradient(&self, ax: usize, k: usize, x: &[T; NX]) -> [T; NX] {
+        let mut g = [T::ZERO; NX];
+        for out in &self.p.outputs {
+            let e = dot6(&out.c, x) - self.reference(ax, out.target, k);
+            for i in 0..NX {
+                g[i] += out.weight * e * out.c[i];
+            }
+        }
+        let (w_s, w_t) = self.washout[ax];
+        g[0] += w_s * x[0];
+        g[3] += w_t * x[3];
+        if self.soft {
+            let c = self.row_vector(OMEGA);
+            let w = dot6(&c, x);
+            let b = self.p.rows[OMEGA].bound;
+            let excess = w.abs() - b;
+            if excess > T::ZERO {
+                let s = if w > T::ZERO { excess } else { -excess };
+                for i in 0..NX {
+                    g[i] += self.w_delta() * s * c[i];
+                }
+            }
+        }
+        g
+    }
+
+    /// The true objective of a plan (states `x_{k+1}` and inputs per axis), constant terms
+    /// included: comparable between plans of the same step.
+    pub fn objective(&self, u: &[[[T; NU]; N]; AXES], x: &[[[T; NX]; N]; AXES]) -> T {
+        let half = T::of(0.5);
+        let mut j = T::ZERO;
+        for ax in 0..AXES {
+            let (w_s, w_t) = self.washout[ax];
+            for k in 0..N {
+                let xk = &x[ax][k];
+                for out in &self.p.outputs {
+                    let e = dot6(&out.c, xk) - self.reference(ax, out.target, k);
+                    j += half * out.weight * e * e;
+                }
+                j += half * (w_s * xk[0] * xk[0] + w_t * xk[3] * xk[3]);
+                for i in 0..NU {
+                    j += half * self.p.input_weight[i] * u[ax][k][i] * u[ax][k][i];
+                }
+                if self.soft {
+                    let excess = dot6(&self.row_vector(OMEGA), xk).abs() - self.p.rows[OMEGA].bound;
+                    if excess > T::ZERO {
+                        j += half * self.w_delta() * excess * excess;
+                    }
+                }
+            }
+        }
+        j
+    }
+
+    /// The row values of a state.
+    pub fn rows_of(&self, x: &[T; NX]) -> [T; ROWS] {
+        core::array::from_fn(|r| {
+            let spec = &self.p.rows[r];
+            let o = 3 * spec.chain.index();
+            spec.c[0] * x[o] + spec.c[1] * x[o + 1] + spec.c[2] * x[o + 2]
+        })
+    }
+}
+
+/// `a·b` for axis states.
+#[inline]
+pub fn dot6<T: Real>(a: &[T; NX], b: &[T; NX]) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
+}

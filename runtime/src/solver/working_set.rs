@@ -1,0 +1,134 @@
+//! The working set: which limits the plan holds as equalities.
+//!
+//! Per axis, stage and box row a side: +1 the row sits on its upper limit, −1 on its lower
+//! one, 0 free. In the soft tilt-rate mode the ω row has no limit to sit on; its side says
+//! on which side the excess penalty `w_δ (|ω| − ω_th)²` is active, which is the same
+//! combinatorial choice. The braking disc is one flag per stage: held on the circle
+//! (linearised by the solver as its supporting half-plane) or free.
+
+use crate::problem::{Row, AXES, ROWS};
+
+/// The disc's column in [`WorkingSet::side`] (always 0 there; the disc is [`WorkingSet::disc`]).
+const DISC: usize = Row::SBrk as usize;
+
+/// Which limits are held, per axis, stage and row, and where the braking disc is held.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WorkingSet<const N: usize> {
+    /// −1 at the lower limit, +1 at the upper, 0 free (the disc column is unused).
+    pub side: [[[i8; ROWS]; N]; AXES],
+    /// Stages where the braking disc is held.
+    pub disc: [bool; N],
+}
+
+impl<const N: usize> Default for WorkingSet<N> {
+    fn default() -> Self {
+        Self {
+            side: [[[0; ROWS]; N]; AXES],
+            disc: [false; N],
+        }
+    }
+}
+
+impl<const N: usize> WorkingSet<N> {
+    /// No limit held.
+    pub fn empty() -> Self {
+        Self::default()
+    }
+
+    /// The set one sample later: stage k takes stage k + 1's choice, the last stage keeps its
+    /// own (the plan's tail is held, as the shifted plan is).
+    pub fn shifted(&self) -> Self {
+        let mut out = *self;
+        for ax in 0..AXES {
+            out.side[ax].rotate_left(1);
+            if N >= 2 {
+                out.side[ax][N - 1] = out.side[ax][N - 2];
+            }
+        }
+        out.disc.rotate_left(1);
+        if N >= 2 {
+            out.disc[N - 1] = out.disc[N - 2];
+        }
+        out
+    }
+
+    /// Whether the disc is held at any stage (then the axes are solved together).
+    pub fn holds_disc(&self) -> bool {
+        self.disc.iter().any(|d| *d)
+    }
+
+    /// Number of held limits (box rows and disc stages).
+    pub fn len(&self) -> usize {
+        let rows = self
+            .side
+            .iter()
+            .flatten()
+            .map(|r| r.iter().filter(|s| **s != 0).count())
+            .sum::<usize>();
+        rows + self.disc.iter().filter(|d| **d).count()
+    }
+
+    /// Whether no limit is held.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Number of (axis, stage, row) and disc entries in which two sets differ.
+    pub fn distance(&self, other: &Self) -> usize {
+        let mut n = 0;
+        for ax in 0..AXES {
+            for k in 0..N {
+                for r in 0..ROWS {
+                    n += (self.side[ax][k][r] != other.side[ax][k][r]) as usize;
+                }
+            }
+        }
+        n + self
+            .disc
+            .iter()
+            .zip(&other.disc)
+            .filter(|(a, b)| a != b)
+            .count()
+    }
+
+    /// A 64-bit fingerprint (FNV-1a), to notice a set seen before.
+    pub fn fingerprint(&self) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut eat = |b: u8| h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        for ax in 0..AXES {
+            for k in 0..N {
+                for r in 0..ROWS {
+                    if r != DISC {
+                        eat(self.side[ax][k][r] as u8);
+                    }
+                }
+            }
+        }
+        for d in &self.disc {
+            eat(*d as u8);
+        }
+        h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shift_holds_the_tail() {
+        let mut w = WorkingSet::<4>::empty();
+        w.side[1][1][0] = 1;
+        w.side[0][3][5] = -1;
+        w.disc[2] = true;
+        let s = w.shifted();
+        assert_eq!(s.side[1][0][0], 1);
+        assert_eq!(s.side[0][2][5], -1);
+        assert_eq!(s.side[0][3][5], -1);
+        assert!(s.disc[1] && !s.disc[3]);
+        assert_eq!(w.len(), 3);
+        assert_eq!(s.len(), 4);
+        assert_ne!(w.fingerprint(), s.fingerprint());
+        assert_eq!(w.distance(&s), 5);
+    }
+}
