@@ -6,7 +6,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use mca::bench::{sequence, OsqpRunner};
 use mca_codegen::{Algorithm, Formulation, Tuning};
-use mca_runtime::admm::Settings;
+use mca_runtime::solver::Settings;
 use std::hint::black_box;
 
 fn solvers(c: &mut Criterion) {
@@ -21,7 +21,7 @@ fn solvers(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("generated", |b| {
         b.iter(|| {
-            let mut s = mca::generated::solver("fs", n, Settings::default()).expect("generated");
+            let mut s = mca::online::generated("fs", n, Settings::default()).expect("generated");
             for input in stretch {
                 black_box(s.step(black_box(input)));
             }

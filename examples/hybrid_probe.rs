@@ -76,6 +76,9 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
             fails += 1;
             if fails < 10 {
                 println!("step {i}: {:?} {:?}", step.status, step.stats);
+                for r in solver.rounds() {
+                    println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
+                }
             }
         }
         if every > 0 && i % every == 0 && step.status.is_solved() {

@@ -6,7 +6,7 @@
 
 use mca_codegen::kkt::{KktSettings, ProblemData};
 use mca_codegen::{Formulation, StepInput};
-use mca_runtime::problem::Problem;
+use mca_runtime::problem::{Problem, WithHorizon};
 use mca_runtime::solver::{References, Settings, Solver, StepStats};
 use mca_runtime::table::Table;
 use mca_runtime::StepStatus;
@@ -80,7 +80,10 @@ impl<const N: usize> OnlineSolver for FixedHorizon<N> {
 }
 
 /// A boxed solver of horizon `N` for `problem` and, if given, its explicit table (`None` if
-/// the problem or the table does not fit horizon N).
+/// the problem or the table does not fit horizon N). Never inlined: the workspace of one
+/// horizon is built in this frame (hundreds of kB at N = 150), not in a caller's that
+/// dispatches over many.
+#[inline(never)]
 pub fn boxed<const N: usize>(
     problem: Problem<'static, f64>,
     table: Option<Table<'static, f64>>,
@@ -95,6 +98,30 @@ pub fn boxed<const N: usize>(
         refs: Box::default(),
         plan: vec![0.0; 2 * 2 * N],
     }))
+}
+
+/// The generated solver of `algorithm` at horizon `n` (with its table, if one is built), if
+/// generated.
+pub fn generated(
+    algorithm: &str,
+    n: usize,
+    settings: Settings<f64>,
+) -> Option<Box<dyn OnlineSolver>> {
+    crate::generated::with_horizon(algorithm, n, Build(settings)).flatten()
+}
+
+/// The visitor that builds a boxed solver of a generated module's horizon.
+struct Build(Settings<f64>);
+
+impl WithHorizon<f64> for Build {
+    type Output = Option<Box<dyn OnlineSolver>>;
+    fn visit<const N: usize>(
+        self,
+        problem: Problem<'static, f64>,
+        table: Option<Table<'static, f64>>,
+    ) -> Self::Output {
+        boxed::<N>(problem, table, self.0)
+    }
 }
 
 /// Builds a solver for `problem` (horizon taken from it), if the horizon is one this build

@@ -15,10 +15,8 @@ use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
 use mca_codegen::tuning::{SoftMode, SolverMode};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
-use mca_runtime::problem::{Problem, WithHorizon};
 use mca_runtime::solver::admm::AdmmSettings;
 use mca_runtime::solver::{Mode, Settings};
-use mca_runtime::table::Table;
 use mca_runtime::StepStatus;
 use std::time::Instant;
 
@@ -247,23 +245,8 @@ pub fn generated_solver_with(
                 .into(),
         ));
     }
-    crate::generated::with_horizon(alg, cfg.horizon, Build(settings))
-        .flatten()
+    crate::online::generated(alg, cfg.horizon, settings)
         .ok_or_else(|| NotAvailable("--solver generated: the generated data is unreadable".into()))
-}
-
-/// The visitor that builds a boxed solver of the generated module's horizon.
-struct Build(Settings<f64>);
-
-impl WithHorizon<f64> for Build {
-    type Output = Option<Box<dyn OnlineSolver>>;
-    fn visit<const N: usize>(
-        self,
-        problem: Problem<'static, f64>,
-        table: Option<Table<'static, f64>>,
-    ) -> Self::Output {
-        crate::online::boxed::<N>(problem, table, self.0)
-    }
 }
 
 /// The generated solver for a run's algorithm and horizon. The solvers are generated from

@@ -6,14 +6,14 @@ use mca::scenario;
 use mca::split;
 use mca_codegen::kkt::{KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, Tuning};
-use mca_runtime::admm::{Admm, References, Settings};
+use mca_runtime::solver::{References, Settings, Solver};
 use mca_runtime::Real;
 
 const N: usize = 40;
 
 /// Closed loop on the model plant (f64) with the solver in `T`; per-axis RMSE and how many
 /// steps did not solve.
-fn run<T: Real>(solver: &mut Admm<'_, T, N>, name: &str, tuning: &Tuning) -> (f64, usize) {
+fn run<T: Real>(solver: &mut Solver<'_, T, N>, name: &str, tuning: &Tuning) -> (f64, usize) {
     let drive = scenario::builtin(name, tuning.dt).unwrap();
     let refs = split::references(&drive, drive.default_scale, &tuning.filter);
     let mut plant = ModelPlant::new(tuning.dt);
@@ -47,8 +47,8 @@ fn f32_tracks_within_two_percent_of_f64() {
     let data = ProblemData::build(&form, &KktSettings::default()).unwrap();
     let d32 = data.to_f32();
     for name in ["step", "multisine"] {
-        let mut s64 = Box::new(Admm::<f64, N>::new(data.problem(), Settings::default()).unwrap());
-        let mut s32 = Box::new(Admm::<f32, N>::new(d32.problem(), Settings::default()).unwrap());
+        let mut s64 = Box::new(Solver::<f64, N>::new(data.problem(), Settings::default()).unwrap());
+        let mut s32 = Box::new(Solver::<f32, N>::new(d32.problem(), Settings::default()).unwrap());
         let (r64, u64_) = run(&mut s64, name, &tuning);
         let (r32, u32_) = run(&mut s32, name, &tuning);
         assert_eq!(u64_, 0, "{name}: f64 steps not solved");

@@ -12,8 +12,8 @@
 
 use mca_codegen::kkt::{KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, Tuning};
-use mca_runtime::admm::{Admm, References, Settings};
 use mca_runtime::demo::{self, DemoConfig};
+use mca_runtime::solver::{References, Settings, Solver};
 use std::process::Command;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -73,7 +73,7 @@ fn cfg<T: mca_runtime::Real>() -> DemoConfig<T> {
 /// The host's run of the firmware's loop: commands and the specific-force error per step.
 fn host_f32<const N: usize>(data: &ProblemData) -> Vec<([f64; 4], f64)> {
     let d32 = data.to_f32();
-    let mut solver = Box::new(Admm::<f32, N>::new(d32.problem(), Settings::default()).unwrap());
+    let mut solver = Box::new(Solver::<f32, N>::new(d32.problem(), Settings::default()).unwrap());
     let mut refs = Box::new(References::<f32, N>::default());
     let mut out = Vec::new();
     demo::run(&mut solver, &mut refs, &cfg(), data.dt as f32, |s| {
@@ -88,7 +88,7 @@ fn host_f32<const N: usize>(data: &ProblemData) -> Vec<([f64; 4], f64)> {
 }
 
 fn host_f64<const N: usize>(data: &ProblemData) -> Vec<([f64; 4], f64)> {
-    let mut solver = Box::new(Admm::<f64, N>::new(data.problem(), Settings::default()).unwrap());
+    let mut solver = Box::new(Solver::<f64, N>::new(data.problem(), Settings::default()).unwrap());
     let mut refs = Box::new(References::<f64, N>::default());
     let mut out = Vec::new();
     demo::run(&mut solver, &mut refs, &cfg(), data.dt, |s| {

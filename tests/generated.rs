@@ -1,5 +1,10 @@
 //! The generated solver against what it must equal: the hand-built data, the reference solver
 //! (Clarabel) on the same QPs, and the runtime's own structural identities.
+//!
+//! The claim checked against Clarabel: on every sampled step of the paper's scenarios the
+//! hybrid's status is `Solved` (the complete KKT check passed), its objective is at most
+//! 1e-6 relative plus 1e-9 above Clarabel's and at most Clarabel's own absolute gap (1e-8)
+//! below it, and its plan violates no constraint by more than 1e-7.
 
 use mca::online;
 use mca::plant::{ModelPlant, Plant};
@@ -8,8 +13,8 @@ use mca::scenario;
 use mca::split;
 use mca_codegen::kkt::{KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
-use mca_runtime::admm::Settings;
 use mca_runtime::problem::Problem;
+use mca_runtime::solver::{References, Settings, Solver};
 use mca_runtime::StepStatus;
 
 fn tuning() -> Tuning {
@@ -61,7 +66,7 @@ fn check_against_reference(name: &str, alg: Algorithm, every: usize) {
     let drive = scenario::builtin(name, t.dt).unwrap();
     let refs = split::references(&drive, drive.default_scale, &t.filter);
     let form = Formulation::new(&t, alg, n);
-    let mut solver = mca::generated::solver(alg.as_str(), n, Settings::default()).unwrap();
+    let mut solver = online::generated(alg.as_str(), n, Settings::default()).unwrap();
     let mut plant = ModelPlant::new(t.dt);
     let mut checked = 0;
     for i in 0..drive.len() {
@@ -72,9 +77,11 @@ fn check_against_reference(name: &str, alg: Algorithm, every: usize) {
         };
         let step = solver.step(&input);
         if i % every == 0 {
-            // Clarabel on the sparse form (better conditioned, same optimum and objective).
+            // Clarabel on the condensed form, the very variables the generated solver has (the
+            // sparse form's optimum sits up to 2e-6 relative low on some slalom steps: its
+            // dynamics rows hold only to its tolerance).
             let qp = form.condensed(&input);
-            let r = reference_solver::solve_qp(&form.sparse(&input), &t.reference_solver);
+            let r = reference_solver::solve_qp(&qp, &t.reference_solver);
             // Clarabel's "almost solved" (tolerances 1e-8 relaxed by its own rule) counts.
             assert!(
                 r.status.is_solved(),
@@ -82,24 +89,29 @@ fn check_against_reference(name: &str, alg: Algorithm, every: usize) {
                 r.status
             );
             let what = format!("{name} {} step {i}", alg.as_str());
-            if step.status == StepStatus::Solved {
-                let obj = qp.objective(&step.plan);
-                let gap = (obj - r.objective) / r.objective.abs().max(1e-9);
-                assert!(gap.abs() <= 1e-4, "{what}: gap {gap:e}");
-                let viol = qp.max_violation(&step.plan);
-                assert!(viol <= 1e-5, "{what}: violation {viol:e}");
-                checked += 1;
-            } else {
-                // Any other status must say so; it may not claim an optimum.
-                assert!(!step.status.is_solved(), "{what}: {:?}", step.status);
-            }
+            assert_eq!(step.status, StepStatus::Solved, "{what}: {:?}", step.stats);
+            assert_exact(&qp, solver.plan(), r.objective, &what);
+            checked += 1;
         }
         plant.step(step.command);
     }
+    assert_eq!(checked, drive.len().div_ceil(every), "{name}");
+}
+
+/// The claim: objective within 1e-6 relative plus 1e-9 above Clarabel's (at most Clarabel's
+/// own 1e-8 absolute gap below it), violation at most 1e-7.
+fn assert_exact(qp: &mca_codegen::ConeQp, z: &[f64], best: f64, what: &str) {
+    let obj = qp.objective(z);
     assert!(
-        checked * every * 10 >= drive.len() * 9,
-        "{name}: {checked} checked"
+        obj - best <= 1e-6 * best.abs() + 1e-9,
+        "{what}: objective {obj:e} above Clarabel's {best:e}"
     );
+    assert!(
+        best - obj <= 1e-6 * best.abs() + 1e-8,
+        "{what}: objective {obj:e} below Clarabel's {best:e}"
+    );
+    let viol = qp.max_violation(z);
+    assert!(viol <= 1e-7, "{what}: violation {viol:e}");
 }
 
 #[test]
@@ -132,18 +144,24 @@ fn soft_tilt_rate_matches_clarabel_from_a_state_beyond_the_bound() {
         soft_tilt_rate: true,
         ..Settings::default()
     };
-    let mut admm = mca_runtime::Admm::<f64, 30>::new(problem, settings).unwrap();
+    let mut solver = Solver::<f64, 30>::new(problem, settings).unwrap();
     let x0 = [
         [0.05, 0.1, 0.2, 0.05, 4f64.to_radians(), 0.0],
         [-0.1, 0.0, 0.0, -0.02, -1f64.to_radians(), 0.0],
     ];
-    let mut refs = mca_runtime::References::<f64, 30>::default();
+    let mut refs = References::<f64, 30>::default();
     refs.f[0] = [0.8; 30];
     refs.g[0] = [0.3; 30];
     refs.a[0] = [0.5; 30];
-    let out = admm.step(&x0, &refs);
+    let out = solver.step(&x0, &refs);
     assert_eq!(out.status, StepStatus::Solved);
-    let plan: Vec<f64> = admm.plan().iter().flatten().flatten().copied().collect();
+    let plan: Vec<f64> = solver
+        .inputs()
+        .iter()
+        .flatten()
+        .flatten()
+        .copied()
+        .collect();
     let preview = |ax: usize| mca_codegen::AxisPreview {
         f: refs.f[ax].to_vec(),
         a: refs.a[ax].to_vec(),
@@ -156,23 +174,22 @@ fn soft_tilt_rate_matches_clarabel_from_a_state_beyond_the_bound() {
     let qp = form.condensed(&input);
     let x = mca::export::full_solution(&form, &input, &plan);
     let r = reference_solver::solve_qp(&qp, &t.reference_solver);
-    let gap = (qp.objective(&x) - r.objective) / r.objective.abs();
-    assert!(gap.abs() <= 1e-4, "gap {gap:e}");
-    assert!(qp.max_violation(&x) <= 1e-5);
+    assert_exact(&qp, &x, r.objective, "soft from 4 °/s");
     // The slack is really used.
     assert!(form.max_slack(&x, false) > 1e-3);
 }
 
 #[test]
-fn iteration_cap_still_gives_a_command_within_the_limits() {
+fn an_exhausted_budget_still_gives_a_command_within_the_limits() {
     let t = tuning();
     let problem = mca::generated::problem("fs", 40).unwrap();
+    // Too little work for one plan solve: the step must end on the budget.
     let settings = Settings {
-        max_iter: 1,
+        work_budget: 10,
         ..Settings::default()
     };
-    let mut admm = mca_runtime::Admm::<f64, 40>::new(problem, settings).unwrap();
-    let mut refs = mca_runtime::References::<f64, 40>::default();
+    let mut solver = Solver::<f64, 40>::new(problem, settings).unwrap();
+    let mut refs = References::<f64, 40>::default();
     refs.f = [[3.0; 40], [-3.0; 40]];
     refs.a = [[3.0; 40], [-3.0; 40]];
     let chain = mca_runtime::Chain::new(t.dt);
@@ -181,8 +198,9 @@ fn iteration_cap_still_gives_a_command_within_the_limits() {
         [0.3, 0.2, 0.5, 0.4, 0.05, 0.1],
         [-0.3, -0.15, -0.4, -0.3, -0.045, -0.1],
     ];
-    let out = admm.step(&x0, &refs);
+    let out = solver.step(&x0, &refs);
     assert_eq!(out.status, StepStatus::IterationCap);
+    assert!(out.stats.budget_exhausted && out.stats.work <= 10);
     for (ax, x) in x0.iter().enumerate() {
         let tr = chain.step(
             mca_runtime::ChainState::from_array([x[0], x[1], x[2]]),
@@ -202,11 +220,11 @@ fn iteration_cap_still_gives_a_command_within_the_limits() {
 #[test]
 fn non_finite_input_is_numerical_trouble_with_a_finite_command() {
     let problem = mca::generated::problem("benchmark", 25).unwrap();
-    let mut admm = mca_runtime::Admm::<f64, 25>::new(problem, Settings::default()).unwrap();
-    let refs = mca_runtime::References::<f64, 25>::default();
+    let mut solver = Solver::<f64, 25>::new(problem, Settings::default()).unwrap();
+    let refs = References::<f64, 25>::default();
     let mut x0 = [[0.0; 6]; 2];
     x0[1][2] = f64::NAN;
-    let out = admm.step(&x0, &refs);
+    let out = solver.step(&x0, &refs);
     assert_eq!(out.status, StepStatus::NumericalTrouble);
     assert!(out.command.iter().flatten().all(|v| v.is_finite()));
 }
@@ -218,7 +236,7 @@ fn hand_built_solver_runs_the_generated_way() {
     let form = Formulation::new(&t, Algorithm::FrequencySplitting, 35);
     let mut a =
         online::for_problem(online::hand_built(&form).unwrap(), Settings::default()).unwrap();
-    let mut b = mca::generated::solver("fs", 35, Settings::default()).unwrap();
+    let mut b = online::generated("fs", 35, Settings::default()).unwrap();
     let drive = scenario::builtin("multisine", t.dt).unwrap();
     let refs = split::references(&drive, drive.default_scale, &t.filter);
     let mut plant = ModelPlant::new(t.dt);
@@ -230,6 +248,7 @@ fn hand_built_solver_runs_the_generated_way() {
         };
         let (sa, sb) = (a.step(&input), b.step(&input));
         assert_eq!(sa, sb, "step {i}");
+        assert_eq!(a.plan(), b.plan(), "step {i}");
         plant.step(sa.command);
     }
 }

@@ -2,7 +2,7 @@
 //! made while the generated solver steps, cold start, warm starts, ρ changes and the
 //! fallback paths included.
 
-use mca_runtime::admm::{Admm, References, Settings};
+use mca_runtime::solver::{Mode, References, Settings, Solver};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -41,14 +41,15 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn steps<const N: usize>(alg: &str, soft: bool) -> usize {
+fn steps<const N: usize>(alg: &str, soft: bool, mode: Mode) -> usize {
     let problem = mca::generated::problem(alg, N).expect("generated");
     let settings = Settings {
         soft_tilt_rate: soft,
+        mode,
         ..Settings::default()
     };
     // The workspace is large at long horizons: keep it off the test thread's stack.
-    let mut admm = Box::new(Admm::<f64, N>::new(problem, settings).unwrap());
+    let mut solver = Box::new(Solver::<f64, N>::new(problem, settings).unwrap());
     let mut refs = Box::new(References::<f64, N>::default());
     let mut x = [[0.0f64; 6]; 2];
     let chain = mca_runtime::Chain::new(0.01);
@@ -71,8 +72,8 @@ fn steps<const N: usize>(alg: &str, soft: bool) -> usize {
         if i == 300 {
             x[0][1] = f64::NAN; // the fallback path
         }
-        let out = admm.step(&x, &refs);
-        iterations += out.iterations as usize;
+        let out = solver.step(&x, &refs);
+        iterations += (out.stats.refine.solves + out.stats.admm_iterations) as usize;
         if i == 300 {
             x[0][1] = 0.0;
         }
@@ -95,12 +96,14 @@ fn steps<const N: usize>(alg: &str, soft: bool) -> usize {
 #[test]
 fn no_allocation_during_steps() {
     let before = allocations();
-    let iterations = steps::<25>("fs", false) + steps::<40>("benchmark", true);
-    let iterations = iterations + steps::<150>("fs", false);
+    let iterations = steps::<25>("fs", false, Mode::Hybrid)
+        + steps::<40>("benchmark", true, Mode::Hybrid)
+        + steps::<40>("fs", false, Mode::Admm);
+    let iterations = iterations + steps::<150>("fs", false, Mode::Hybrid);
     let after = allocations();
     assert!(
         iterations > 1000,
-        "the solver did work: {iterations} iterations"
+        "the solver did work: {iterations} solves and iterations"
     );
     assert_eq!(after - before, 0, "allocations on the step path");
 }

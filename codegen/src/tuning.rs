@@ -357,7 +357,7 @@ pub enum SolverMode {
 pub struct GeneratedSolver {
     /// `hybrid` (candidates, exact refinement, ADMM fallback) or `admm`. Default `hybrid`.
     pub mode: SolverMode,
-    /// Working-set rounds of one exact refinement at most. Default 12.
+    /// Plan solves of one exact refinement at most (primal-dual, then dual steps). Default 40.
     pub rounds: u32,
     /// ADMM's primal tolerance: how far a predicted quantity may lie outside its limit, in
     /// the quantity's unit (rad/s, rad, m/s, m/s², m). Default 5e-6.

@@ -793,6 +793,10 @@ pub mod n5_fs {
         -0.00024156008617621364,
         1206.8149887582379,
     ];
+    /// The explicit table: none is built for this module.
+    pub fn table() -> Option<mca_runtime::table::Table<'static, f64>> {
+        None
+    }
     /// The runtime's view of this problem (`None` only if the factor blob is unreadable).
     pub fn problem() -> Option<Problem<'static, f64>> {
         Some(Problem {

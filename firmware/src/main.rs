@@ -10,7 +10,7 @@
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use mca_runtime::admm::{Admm, References, Settings};
+use mca_runtime::solver::{References, Settings, Solver};
 use mca_runtime::demo::{self, DemoConfig};
 use mca_runtime::problem::Problem;
 
@@ -30,7 +30,7 @@ fn run<const N: usize>(
         hprintln!("error N={} problem unreadable", N);
         return;
     };
-    let Ok(mut solver) = Admm::<f32, N>::new(problem, Settings::default()) else {
+    let Ok(mut solver) = Solver::<f32, N>::new(problem, Settings::default()) else {
         hprintln!("error N={} problem rejected", N);
         return;
     };
@@ -44,7 +44,7 @@ fn run<const N: usize>(
     hprintln!(
         "solver N={} bytes {}",
         N,
-        core::mem::size_of::<Admm<'static, f32, N>>()
+        core::mem::size_of::<Solver<'static, f32, N>>()
     );
     let dt = problem.dt;
     // SysTick counts down from its reload at the core clock; the closure reads it after a
@@ -64,7 +64,7 @@ fn run<const N: usize>(
             c[1][0],
             c[1][1],
             s.output.status.as_str(),
-            s.output.iterations,
+            s.output.stats.refine.solves + s.output.stats.admm_iterations,
             ticks
         );
         syst.clear_current();

@@ -9,10 +9,11 @@
 
 use super::budget::{plan_solve_units, Budget};
 use super::dense::ChainModel;
-use super::kkt::{self, Kkt, KktTolerances, StepSize};
+use super::kkt::{self, signed_multiplier, Kkt, KktTolerances, Limit, StepSize};
 use super::plan::{DiscLinearization, Plan, PlanSolver};
 use super::stage_problem::StageProblem;
 use super::working_set::WorkingSet;
+use crate::problem::{AXES, ROWS};
 use crate::real::Real;
 
 /// How a refinement ended.
@@ -41,19 +42,41 @@ pub struct RefineCounts {
 
 /// Rounds of the last working sets remembered to notice a cycle.
 const HISTORY: usize = 8;
+/// Primal-dual rounds before the dual steps take over (measured: a primal-dual step that
+/// converges does so within 3 rounds on almost every step of the paper's scenarios).
+const PRIMAL_DUAL_ROUNDS: u32 = 6;
+/// Rounds of a step kept in the diagnostic log.
+pub const LOG: usize = 32;
 
-/// The refinement's workspace: the plan solver and two plans, the last round's and the best
-/// feasible one of this step (a round writes into the one that is not the best).
+/// One round of the refinement, for diagnostics.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Round<T> {
+    /// Held limits.
+    pub held: u16,
+    /// Held disc stages.
+    pub disc: u16,
+    /// The round's KKT residuals (zero where the solve failed).
+    pub kkt: Kkt<T>,
+    /// Whether the solve failed (an infeasible or degenerate working set).
+    pub failed: bool,
+    /// Whether the round was a dual step (else a primal-dual one).
+    pub dual: bool,
+}
+
+/// The refinement's workspace: the plan solver and three plans (the current point, the one
+/// being solved, and the best feasible plan of this step; a buffer may play two roles).
 #[derive(Clone, Debug)]
 pub struct Refinement<T, const N: usize> {
     /// Turns working sets into plans.
     pub solver: PlanSolver<T, N>,
-    plans: [Plan<T, N>; 2],
+    plans: [Plan<T, N>; 3],
     current: usize,
     best: Option<(usize, T)>,
-    /// The KKT residuals of the last round.
+    /// The KKT residuals of the current plan.
     pub kkt: Kkt<T>,
     history: [u64; HISTORY],
+    log: [Round<T>; LOG],
+    logged: usize,
 }
 
 impl<T: Real, const N: usize> Refinement<T, N> {
@@ -61,20 +84,41 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     pub fn new(solver: PlanSolver<T, N>) -> Self {
         Self {
             solver,
-            plans: [Plan::default(), Plan::default()],
+            plans: [Plan::default(), Plan::default(), Plan::default()],
             current: 0,
             best: None,
             kkt: Kkt::default(),
             history: [0; HISTORY],
+            log: [Round::default(); LOG],
+            logged: 0,
+        }
+    }
+
+    /// The rounds of this step so far (the first [`LOG`]).
+    pub fn rounds(&self) -> &[Round<T>] {
+        &self.log[..self.logged]
+    }
+
+    fn record(&mut self, ws: &WorkingSet<N>, failed: bool, dual: bool) {
+        if self.logged < LOG {
+            self.log[self.logged] = Round {
+                held: ws.len() as u16,
+                disc: ws.disc.iter().filter(|d| **d).count() as u16,
+                kkt: if failed { Kkt::default() } else { self.kkt },
+                failed,
+                dual,
+            };
+            self.logged += 1;
         }
     }
 
     /// Forgets the best plan of the previous step.
     pub fn start_step(&mut self) {
         self.best = None;
+        self.logged = 0;
     }
 
-    /// The last round's plan.
+    /// The current plan (after an optimal refinement, the optimum).
     pub fn last(&self) -> &Plan<T, N> {
         &self.plans[self.current]
     }
@@ -84,7 +128,55 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         self.best.map(|(i, j)| (&self.plans[i], j))
     }
 
-    /// Refines `ws` (and the disc's linearisation `lin`) for at most `rounds` rounds.
+    /// A buffer that is neither the current plan nor the best one.
+    fn free(&self) -> usize {
+        let best = self.best.map(|(i, _)| i);
+        (0..3)
+            .find(|&i| i != self.current && Some(i) != best)
+            .unwrap_or((self.current + 1) % 3)
+    }
+
+    /// Solves `ws` into a free buffer (charged to the budget) and checks it; `Ok(buffer)`,
+    /// or why not.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_into_free(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        chain: &ChainModel<T>,
+        ws: &WorkingSet<N>,
+        lin: &DiscLinearization<T, N>,
+        tol: &KktTolerances<T>,
+        budget: &mut Budget,
+        counts: &mut RefineCounts,
+    ) -> Result<(usize, Kkt<T>), Outcome> {
+        if !budget.take(plan_solve_units(N, ws.holds_disc())) {
+            return Err(Outcome::Budget);
+        }
+        counts.solves += 1;
+        counts.joint_solves += ws.holds_disc() as u32;
+        let slot = self.free();
+        if self
+            .solver
+            .solve(sp, ws, lin, &mut self.plans[slot])
+            .is_err()
+        {
+            counts.failed_solves += 1;
+            self.record(ws, true, false);
+            return Err(Outcome::Stalled);
+        }
+        let kkt = kkt::check(sp, chain, ws, &self.plans[slot]);
+        if kkt.feasible(tol) {
+            let j = sp.objective(&self.plans[slot].u, &self.plans[slot].x);
+            if self.best.is_none_or(|(_, b)| j < b) {
+                self.best = Some((slot, j));
+            }
+        }
+        Ok((slot, kkt))
+    }
+
+    /// Refines `ws` (and the disc's linearisation `lin`) for at most `rounds` solves:
+    /// primal-dual working-set steps (at most [`PRIMAL_DUAL_ROUNDS`]), then dual steps if
+    /// those cycle, stall or do not converge.
     #[allow(clippy::too_many_arguments)]
     pub fn refine(
         &mut self,
@@ -97,69 +189,256 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         rounds: u32,
         counts: &mut RefineCounts,
     ) -> Outcome {
-        let mut size = StepSize::All;
         let mut last_good: Option<WorkingSet<N>> = None;
         self.history = [0; HISTORY];
-        for round in 0..rounds {
-            if !budget.take(plan_solve_units(N, ws.holds_disc())) {
-                return Outcome::Budget;
-            }
-            counts.solves += 1;
-            counts.joint_solves += ws.holds_disc() as u32;
-            if self.best.is_some_and(|(i, _)| i == self.current) {
-                self.current = 1 - self.current;
-            }
-            let plan = &mut self.plans[self.current];
-            if self.solver.solve(sp, ws, lin, plan).is_err() {
-                counts.failed_solves += 1;
-                // Too much asked at once: back to the last set that solved, then one change.
-                match last_good {
-                    Some(good) if size == StepSize::All => {
-                        *ws = good;
-                        size = StepSize::One;
-                        last_good = None;
-                        continue;
-                    }
-                    _ => return Outcome::Stalled,
+        let mut used = 0;
+        while used < rounds {
+            used += 1;
+            let (slot, kkt) = match self.solve_into_free(sp, chain, ws, lin, tol, budget, counts) {
+                Ok(r) => r,
+                Err(Outcome::Stalled) => {
+                    // Too much asked at once: back to the last set that solved, and dual steps.
+                    let Some(good) = last_good else {
+                        return Outcome::Stalled;
+                    };
+                    *ws = good;
+                    return self.dual_steps(
+                        sp,
+                        chain,
+                        ws,
+                        lin,
+                        tol,
+                        budget,
+                        rounds - used,
+                        counts,
+                        true,
+                    );
                 }
-            }
-            let plan = &self.plans[self.current];
-            self.kkt = kkt::check(sp, chain, ws, plan);
-            if self.kkt.feasible(tol) {
-                let j = sp.objective(&plan.u, &plan.x);
-                if self.best.is_none_or(|(_, b)| j < b) {
-                    self.best = Some((self.current, j));
-                }
-            }
+                Err(e) => return e,
+            };
+            self.current = slot;
+            self.kkt = kkt;
+            self.record(ws, false, false);
             if self.kkt.holds(tol) {
                 return Outcome::Optimal;
             }
+            let plan = &self.plans[self.current];
             let turned = turn(ws, lin, plan, tol);
             let before = *ws;
-            let changes = kkt::update(sp, ws, plan, &self.kkt, tol, size);
-            if !changes.any() && !turned {
-                return Outcome::Stalled;
-            }
-            // A newly held disc stage takes its half-plane at the plan's braking point.
-            for k in 0..N {
-                if ws.disc[k] && !before.disc[k] {
-                    lin.take_at(k, plan.braking_point(k), T::ZERO);
-                }
+            let changes = kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::All);
+            take_new_half_planes(ws, &before, lin, plan);
+            let cycled = changes.any() && self.history.contains(&ws.fingerprint());
+            if (!changes.any() && !turned) || cycled {
+                // A stall or a cycle: dual steps from the current plan's set.
+                *ws = before;
+                return self.dual_steps(
+                    sp,
+                    chain,
+                    ws,
+                    lin,
+                    tol,
+                    budget,
+                    rounds - used,
+                    counts,
+                    false,
+                );
             }
             if changes.any() {
                 counts.working_set_steps += 1;
-                let fp = ws.fingerprint();
-                if self.history.contains(&fp) && size == StepSize::All {
-                    // A cycle: undo, and change one limit at a time from here.
-                    *ws = before;
-                    size = StepSize::One;
-                    kkt::update(sp, ws, plan, &self.kkt, tol, size);
-                }
-                self.history[round as usize % HISTORY] = ws.fingerprint();
+                self.history[used as usize % HISTORY] = ws.fingerprint();
+            }
+            if used == PRIMAL_DUAL_ROUNDS && used < rounds {
+                *ws = before;
+                return self.dual_steps(
+                    sp,
+                    chain,
+                    ws,
+                    lin,
+                    tol,
+                    budget,
+                    rounds - used,
+                    counts,
+                    false,
+                );
             }
             last_good = Some(before);
         }
         Outcome::Stalled
+    }
+
+    /// Dual active-set steps (Goldfarb and Idnani 1983) from working set `ws`: first every
+    /// wrong-signed limit is dropped until the plan is dual feasible; then the most crossed
+    /// free limit is added and the plan moves along the segment to the plan that holds it,
+    /// as far as every other held multiplier keeps its sign; a limit whose multiplier reaches
+    /// zero first is dropped and the step goes on. The dual objective rises at every step,
+    /// so no working set recurs. When nothing is crossed, the disc's half-planes are turned
+    /// (Newton) and the soft tilt-rate sides updated, and the steps resume. `resolve`: the
+    /// current plan is not `ws`'s and must be solved first.
+    #[allow(clippy::too_many_arguments)]
+    fn dual_steps(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        chain: &ChainModel<T>,
+        ws: &mut WorkingSet<N>,
+        lin: &mut DiscLinearization<T, N>,
+        tol: &KktTolerances<T>,
+        budget: &mut Budget,
+        rounds: u32,
+        counts: &mut RefineCounts,
+        mut resolve: bool,
+    ) -> Outcome {
+        let mut pending: Option<Limit> = None;
+        let mut used = 0;
+        while used < rounds {
+            if resolve {
+                used += 1;
+                let (slot, kkt) =
+                    match self.solve_into_free(sp, chain, ws, lin, tol, budget, counts) {
+                        Ok(r) => r,
+                        Err(e) => return e,
+                    };
+                self.current = slot;
+                self.kkt = kkt;
+                self.record(ws, false, true);
+                resolve = false;
+                pending = None;
+            }
+            if self.kkt.holds(tol) && pending.is_none() {
+                return Outcome::Optimal;
+            }
+            let plan = &self.plans[self.current];
+            if pending.is_none() && self.kkt.dual > tol.dual {
+                // Dual feasibility first: drop every wrong-signed limit.
+                let before = *ws;
+                kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
+                if *ws == before {
+                    return Outcome::Stalled;
+                }
+                counts.working_set_steps += 1;
+                resolve = true;
+                continue;
+            }
+            if pending.is_none() {
+                match kkt::worst_crossed(sp, ws, plan, tol) {
+                    Some(limit) => {
+                        match limit {
+                            Limit::Row { ax, k, r, side } => ws.side[ax][k][r] = side,
+                            Limit::Disc { k } => {
+                                ws.disc[k] = true;
+                                lin.take_at(k, plan.braking_point(k), T::ZERO);
+                            }
+                        }
+                        counts.working_set_steps += 1;
+                        pending = Some(limit);
+                    }
+                    None => {
+                        // Nothing crossed, yet not optimal: the disc's linearisation or the
+                        // soft sides are off. Turn and update, then solve again.
+                        let before = *ws;
+                        let turned = turn(ws, lin, plan, tol);
+                        kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
+                        if !turned && *ws == before {
+                            return Outcome::Stalled;
+                        }
+                        resolve = true;
+                        continue;
+                    }
+                }
+            }
+            // The plan that holds the pending limit, and the step towards it.
+            used += 1;
+            let (full, kkt_full) =
+                match self.solve_into_free(sp, chain, ws, lin, tol, budget, counts) {
+                    Ok(r) => r,
+                    Err(e) => return e,
+                };
+            let Some(added) = pending else {
+                return Outcome::Stalled;
+            };
+            let (mut t, mut blocking) = (T::ONE, None);
+            let (cur, next) = (&self.plans[self.current], &self.plans[full]);
+            let floor = tol.dual * kkt_full.mu_scale.max(self.kkt.mu_scale);
+            for_each_held(ws, |limit| {
+                if limit == added {
+                    return;
+                }
+                let (a, b) = (
+                    signed_multiplier(ws, cur, limit),
+                    signed_multiplier(ws, next, limit),
+                );
+                if b < -floor && a > b {
+                    let ti = a.max(T::ZERO) / (a - b);
+                    if ti < t {
+                        t = ti;
+                        blocking = Some(limit);
+                    }
+                }
+            });
+            match blocking {
+                None => {
+                    self.current = full;
+                    self.kkt = kkt_full;
+                    self.record(ws, false, true);
+                    pending = None;
+                }
+                Some(limit) => {
+                    // Partial step: move to the sign change, drop the limit, keep the added
+                    // one pending (its target not reached yet).
+                    if self.best.is_some_and(|(b, _)| b == self.current) {
+                        let f = (0..3)
+                            .find(|&i| i != self.current && i != full)
+                            .unwrap_or(0);
+                        self.plans[f] = self.plans[self.current];
+                        self.current = f;
+                    }
+                    let next = self.plans[full];
+                    self.plans[self.current].blend(&next, t);
+                    match limit {
+                        Limit::Row { ax, k, r, .. } => {
+                            ws.side[ax][k][r] = 0;
+                            self.plans[self.current].mu[ax][k][r] = T::ZERO;
+                        }
+                        Limit::Disc { k } => {
+                            ws.disc[k] = false;
+                            self.plans[self.current].nu[k] = T::ZERO;
+                        }
+                    }
+                    counts.working_set_steps += 1;
+                }
+            }
+        }
+        Outcome::Stalled
+    }
+}
+
+/// Calls `f` with every held hard limit of `ws`.
+fn for_each_held<const N: usize>(ws: &WorkingSet<N>, mut f: impl FnMut(Limit)) {
+    for k in 0..N {
+        if ws.disc[k] {
+            f(Limit::Disc { k });
+        }
+        for ax in 0..AXES {
+            for r in 0..ROWS {
+                let side = ws.side[ax][k][r];
+                if side != 0 {
+                    f(Limit::Row { ax, k, r, side });
+                }
+            }
+        }
+    }
+}
+
+/// A disc stage newly held takes its half-plane at the plan's braking point.
+fn take_new_half_planes<T: Real, const N: usize>(
+    ws: &WorkingSet<N>,
+    before: &WorkingSet<N>,
+    lin: &mut DiscLinearization<T, N>,
+    plan: &Plan<T, N>,
+) {
+    for k in 0..N {
+        if ws.disc[k] && !before.disc[k] {
+            lin.take_at(k, plan.braking_point(k), T::ZERO);
+        }
     }
 }
 

@@ -234,13 +234,92 @@ impl Changes {
 pub enum StepSize {
     /// Every wrong-signed and every crossed limit at once (the primal-dual step).
     All,
-    /// Only the worst one (a cautious step after a cycle or an infeasible set).
-    One,
+    /// Every wrong-signed limit dropped, none added (to reach dual feasibility).
+    Drops,
+}
+
+/// One limit of the problem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Limit {
+    /// Box row `r` of axis `ax` at stage `k`, on side `side` (±1).
+    Row {
+        /// Axis.
+        ax: usize,
+        /// Stage.
+        k: usize,
+        /// Row.
+        r: usize,
+        /// Side.
+        side: i8,
+    },
+    /// The braking disc at stage `k`.
+    Disc {
+        /// Stage.
+        k: usize,
+    },
+}
+
+/// The free hard limit the plan crosses most (relative to the limit), if any beyond `tol`.
+pub fn worst_crossed<T: Real, const N: usize>(
+    sp: &StageProblem<'_, '_, T, N>,
+    ws: &WorkingSet<N>,
+    plan: &Plan<T, N>,
+    tol: &KktTolerances<T>,
+) -> Option<Limit> {
+    let p = sp.p;
+    let radius = p.rows[DISC].bound;
+    let mut worst: Option<(T, Limit)> = None;
+    let mut consider = |bad: T, l: Limit| {
+        if worst.is_none_or(|(b, _)| bad > b) {
+            worst = Some((bad, l));
+        }
+    };
+    for k in 0..N {
+        if !ws.disc[k] {
+            let s = plan.braking_point(k);
+            let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+            if norm > radius * (T::ONE + tol.primal) {
+                consider(ratio(norm - radius, radius), Limit::Disc { k });
+            }
+        }
+        for ax in 0..AXES {
+            for r in 0..ROWS {
+                if !sp.is_hard_box(r) || ws.side[ax][k][r] != 0 {
+                    continue;
+                }
+                let (y, b) = (plan.y[ax][k][r], p.rows[r].bound);
+                if y.abs() > b * (T::ONE + tol.primal) {
+                    let side = if y > T::ZERO { 1 } else { -1 };
+                    consider(ratio(y.abs() - b, b), Limit::Row { ax, k, r, side });
+                }
+            }
+        }
+    }
+    worst.map(|(_, l)| l)
+}
+
+/// A held limit's multiplier signed so that it is non-negative at the optimum.
+pub fn signed_multiplier<T: Real, const N: usize>(
+    ws: &WorkingSet<N>,
+    plan: &Plan<T, N>,
+    limit: Limit,
+) -> T {
+    match limit {
+        Limit::Row { ax, k, r, .. } => {
+            let mu = plan.mu[ax][k][r];
+            if ws.side[ax][k][r] > 0 {
+                mu
+            } else {
+                -mu
+            }
+        }
+        Limit::Disc { k } => plan.nu[k],
+    }
 }
 
 /// The primal-dual working-set step from `plan`: drops held limits with wrong-signed
-/// multipliers, adds crossed free limits, and moves the soft tilt-rate penalty to where the
-/// excess is.
+/// multipliers, adds crossed free limits (with [`StepSize::All`]), and moves the soft
+/// tilt-rate penalty to where the excess is.
 pub fn update<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
     ws: &mut WorkingSet<N>,
@@ -253,18 +332,12 @@ pub fn update<T: Real, const N: usize>(
     let radius = p.rows[DISC].bound;
     let wrong = |mu: T| -mu > tol.dual * kkt.mu_scale;
     let mut changes = Changes::default();
-    // The worst candidate for StepSize::One: (badness, what).
+    let adds = size == StepSize::All;
     #[derive(Clone, Copy)]
     enum Edit {
         Row(usize, usize, usize, i8),
         Disc(usize, bool),
     }
-    let mut worst: Option<(T, Edit)> = None;
-    let consider = |badness: T, edit: Edit, worst: &mut Option<(T, Edit)>| {
-        if worst.map_or(true, |(b, _)| badness > b) {
-            *worst = Some((badness, edit));
-        }
-    };
     let apply = |edit: Edit, ws: &mut WorkingSet<N>, changes: &mut Changes| match edit {
         Edit::Row(ax, k, r, side) => {
             let old = ws.side[ax][k][r];
@@ -290,17 +363,14 @@ pub fn update<T: Real, const N: usize>(
         let s = plan.braking_point(k);
         let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
         let edit = if ws.disc[k] && wrong(plan.nu[k]) {
-            Some((ratio(-plan.nu[k], kkt.mu_scale), Edit::Disc(k, false)))
-        } else if !ws.disc[k] && norm > radius * (T::ONE + tol.primal) {
-            Some((ratio(norm - radius, radius), Edit::Disc(k, true)))
+            Some(Edit::Disc(k, false))
+        } else if adds && !ws.disc[k] && norm > radius * (T::ONE + tol.primal) {
+            Some(Edit::Disc(k, true))
         } else {
             None
         };
-        if let Some((bad, e)) = edit {
-            match size {
-                StepSize::All => apply(e, ws, &mut changes),
-                StepSize::One => consider(bad, e, &mut worst),
-            }
+        if let Some(e) = edit {
+            apply(e, ws, &mut changes);
         }
         for ax in 0..AXES {
             for r in 0..ROWS {
@@ -312,10 +382,9 @@ pub fn update<T: Real, const N: usize>(
                     let mu = plan.mu[ax][k][r];
                     let signed = if side > 0 { mu } else { -mu };
                     if side != 0 && wrong(signed) {
-                        Some((ratio(-signed, kkt.mu_scale), Edit::Row(ax, k, r, 0)))
-                    } else if side == 0 && y.abs() > b * (T::ONE + tol.primal) {
-                        let s = if y > T::ZERO { 1 } else { -1 };
-                        Some((ratio(y.abs() - b, b), Edit::Row(ax, k, r, s)))
+                        Some(Edit::Row(ax, k, r, 0))
+                    } else if adds && side == 0 && y.abs() > b * (T::ONE + tol.primal) {
+                        Some(Edit::Row(ax, k, r, if y > T::ZERO { 1 } else { -1 }))
                     } else {
                         None
                     }
@@ -332,20 +401,13 @@ pub fn update<T: Real, const N: usize>(
                     } else {
                         side
                     };
-                    (want != side)
-                        .then(|| (ratio((y.abs() - b).abs(), b), Edit::Row(ax, k, r, want)))
+                    (want != side).then_some(Edit::Row(ax, k, r, want))
                 };
-                if let Some((bad, e)) = edit {
-                    match size {
-                        StepSize::All => apply(e, ws, &mut changes),
-                        StepSize::One => consider(bad, e, &mut worst),
-                    }
+                if let Some(e) = edit {
+                    apply(e, ws, &mut changes);
                 }
             }
         }
-    }
-    if let Some((_, e)) = worst {
-        apply(e, ws, &mut changes);
     }
     changes
 }

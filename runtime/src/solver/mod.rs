@@ -93,7 +93,7 @@ pub struct Settings<T> {
     pub kkt: KktTolerances<T>,
     /// Tolerances of the stage-wise elimination. Default [`Tolerances::for_precision`].
     pub elimination: Tolerances<T>,
-    /// Working-set rounds of one refinement at most. Default 12.
+    /// Plan solves of one refinement at most (primal-dual, then dual steps). Default 40.
     pub rounds: u32,
     /// Work budget per step, in units of [`budget`]. Default `u32::MAX` (none).
     pub work_budget: u32,
@@ -113,7 +113,7 @@ impl<T: Real> Default for Settings<T> {
             mode: Mode::Hybrid,
             kkt: KktTolerances::for_precision(),
             elimination: Tolerances::for_precision(),
-            rounds: 12,
+            rounds: 40,
             work_budget: u32::MAX,
             soft_tilt_rate: false,
             admm: AdmmSettings::default(),
@@ -180,8 +180,9 @@ pub struct StepOutput<T> {
 const ADMM_REFINE_FIRST: u32 = 1;
 /// Last refinement at this ADMM iteration before convergence.
 const ADMM_REFINE_LAST: u32 = 32;
-/// Rounds of a refinement from ADMM's working set (ADMM is near; a few steps suffice).
-const ADMM_REFINE_ROUNDS: u32 = 4;
+/// Rounds of a refinement from ADMM's working set (ADMM is near: a few primal-dual steps,
+/// then dual steps).
+const ADMM_REFINE_ROUNDS: u32 = 12;
 
 /// Where the command of a step comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -275,6 +276,11 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
     /// The last step's working set (the optimal one where the step was solved exactly).
     pub fn working_set(&self) -> &WorkingSet<N> {
         &self.ws
+    }
+
+    /// The refinement rounds of the last step (diagnostics).
+    pub fn rounds(&self) -> &[active_set::Round<T>] {
+        self.refinement.rounds()
     }
 
     /// Forgets the warm start: the next step starts cold.

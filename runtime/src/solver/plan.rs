@@ -52,6 +52,30 @@ impl<T: Real, const N: usize> Default for Plan<T, N> {
 }
 
 impl<T: Real, const N: usize> Plan<T, N> {
+    /// `self ← (1 − t) self + t other`: exact between two plans of one working set whose
+    /// targets differ (each is affine in the targets).
+    pub fn blend(&mut self, other: &Self, t: T) {
+        let s = T::ONE - t;
+        let mix = |a: &mut T, b: T| *a = s * *a + t * b;
+        for ax in 0..AXES {
+            for k in 0..N {
+                for i in 0..NU {
+                    mix(&mut self.u[ax][k][i], other.u[ax][k][i]);
+                }
+                for i in 0..NX {
+                    mix(&mut self.x[ax][k][i], other.x[ax][k][i]);
+                }
+                for r in 0..ROWS {
+                    mix(&mut self.y[ax][k][r], other.y[ax][k][r]);
+                    mix(&mut self.mu[ax][k][r], other.mu[ax][k][r]);
+                }
+            }
+        }
+        for k in 0..N {
+            mix(&mut self.nu[k], other.nu[k]);
+        }
+    }
+
     /// The braking point `(s_brk,long, s_brk,lat)` of stage k.
     pub fn braking_point(&self, k: usize) -> [T; AXES] {
         [self.y[0][k][DISC], self.y[1][k][DISC]]
