@@ -48,6 +48,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     let mut times = vec![];
     let mut joint = 0usize;
     let mut admm_iters = 0usize;
+    let mut last_disc = [0usize; 10];
     let mut paths = std::collections::BTreeMap::new();
     for i in 0..drive.len() {
         let out = plant.output();
@@ -67,6 +68,10 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         times.push(t.elapsed().as_secs_f64() * 1e6);
         solves.push(step.stats.refine.solves);
         admm_iters += step.stats.admm_iterations as usize;
+        let ws = solver.working_set();
+        if let Some(last) = (0..N).rev().find(|&k| ws.disc[k]) {
+            last_disc[last * 10 / N] += 1;
+        }
         *paths
             .entry(format!("{:?}", step.stats.path))
             .or_insert(0usize) += 1;
@@ -102,7 +107,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         }
         plant.step(step.command);
     }
-    println!("paths {paths:?}; admm iterations {admm_iters}");
+    println!("paths {paths:?}; admm iterations {admm_iters}; last held disc stage by tenth of the horizon {last_disc:?}");
     solves.sort();
     times.sort_by(f64::total_cmp);
     let q = |v: &Vec<u32>, p: f64| v[((v.len() - 1) as f64 * p) as usize];
@@ -134,3 +139,5 @@ fn main() {
         _ => panic!("N"),
     }
 }
+#[allow(dead_code)]
+fn disc_stats() {}

@@ -88,6 +88,102 @@ impl<T: Real> ChainModel<T> {
     }
 }
 
+impl<T: Real> ChainModel<T> {
+    /// `P A` for any `P` (rows of P mapped by φ ↦ φA).
+    #[inline]
+    pub fn p_a<const S: usize>(&self, p: &[[T; S]; S]) -> [[T; S]; S] {
+        core::array::from_fn(|i| self.phi_a(&p[i]))
+    }
+
+    /// The upper triangle (j ≥ i) of `Aᵀ X`; the lower one is left zero.
+    #[inline]
+    pub fn at_x_upper<const S: usize>(&self, x: &[[T; S]; S]) -> [[T; S]; S] {
+        let a = &self.a;
+        let mut out = [[T::ZERO; S]; S];
+        for c in 0..S / 3 {
+            let o = 3 * c;
+            for j in o..S {
+                out[o][j] = a[0][0] * x[o][j];
+            }
+            for j in o + 1..S {
+                out[o + 1][j] = a[0][1] * x[o][j] + a[1][1] * x[o + 1][j];
+            }
+            for j in o + 2..S {
+                out[o + 2][j] = a[0][2] * x[o][j] + a[1][2] * x[o + 1][j] + a[2][2] * x[o + 2][j];
+            }
+        }
+        out
+    }
+}
+
+/// The Cholesky factor L (lower triangular, `L Lᵀ = H`) of the leading `n×n` block of a
+/// symmetric positive definite matrix; `None` if that block is not positive definite.
+#[inline]
+pub fn cholesky<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[T; M]; M]> {
+    let mut l = [[T::ZERO; M]; M];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = h[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if !(s > T::ZERO && s.is_finite()) {
+                    return None;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    Some(l)
+}
+
+/// `X ← L⁻¹ X` for the leading `n` rows (forward substitution, L lower triangular).
+#[inline]
+pub fn solve_lower<T: Real, const M: usize, const S: usize>(
+    l: &[[T; M]; M],
+    n: usize,
+    x: &mut [[T; S]; M],
+) {
+    for i in 0..n {
+        for k in 0..i {
+            let f = l[i][k];
+            let (head, tail) = x.split_at_mut(i);
+            for (xi, xk) in tail[0].iter_mut().zip(head[k].iter()) {
+                *xi -= f * *xk;
+            }
+        }
+        let inv = T::ONE / l[i][i];
+        for v in x[i].iter_mut() {
+            *v *= inv;
+        }
+    }
+}
+
+/// `X ← L⁻ᵀ X` for the leading `n` rows (back substitution with Lᵀ).
+#[inline]
+pub fn solve_upper_t<T: Real, const M: usize, const S: usize>(
+    l: &[[T; M]; M],
+    n: usize,
+    x: &mut [[T; S]; M],
+) {
+    for i in (0..n).rev() {
+        for k in i + 1..n {
+            let f = l[k][i];
+            let (head, tail) = x.split_at_mut(k);
+            for (xi, xk) in head[i].iter_mut().zip(tail[0].iter()) {
+                *xi -= f * *xk;
+            }
+        }
+        let inv = T::ONE / l[i][i];
+        for v in x[i].iter_mut() {
+            *v *= inv;
+        }
+    }
+}
+
 /// `a·b`.
 #[inline]
 pub fn dot<T: Real, const S: usize>(a: &[T; S], b: &[T; S]) -> T {

@@ -33,7 +33,7 @@
 //! stage k − 1), so `(μ, η_{k+1}) = Cᵀ (ν_k, η_k)` with C the stage's elimination
 //! coefficients and η_0 = 0.
 
-use super::dense::{dot, spd_inverse, ChainModel};
+use super::dense::{cholesky, dot, solve_lower, solve_upper_t, ChainModel};
 use crate::real::Real;
 
 /// One equality of a stage, `φ·x_{k+1} = d`, on the block's next state.
@@ -254,39 +254,31 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 eliminate::<T, S, M, P>(chain, &mut phi, &mut d, &mut e, &mut st.coef, p, tol)?;
             let ord = elim.order;
 
-            // The stage problem.
+            // The stage problem: H = R + BᵀPB = L Lᵀ, G = BᵀPA, h = Bᵀp; with W = L⁻¹G and
+            // w = L⁻¹h, GᵀH⁻¹G = WᵀW.
             let pb: [[T; M]; S] = chain.p_b(&pm);
             let mut h = [[T::ZERO; M]; M];
+            let mut g = [[T::ZERO; S]; M];
             for m in 0..M {
                 let col: [T; S] = core::array::from_fn(|i| pb[i][m]);
-                let row: [T; M] = chain.phi_b(&col);
-                h[m] = row;
+                h[m] = chain.phi_b(&col);
                 h[m][m] += r[m];
+                g[m] = chain.phi_a(&col);
             }
-            let g: [[T; S]; M] = core::array::from_fn(|m| {
-                let col: [T; S] = core::array::from_fn(|i| pb[i][m]);
-                chain.phi_a(&col)
-            });
             let hv: [T; M] = chain.phi_b(&pv);
-            let hinv = spd_inverse(&h, M).ok_or(LqError::NotPositiveDefinite)?;
-            let mat_vec = |a: &[[T; M]; M], v: &[T; M]| -> [T; M] {
-                core::array::from_fn(|m| {
-                    let mut s = T::ZERO;
-                    for n in 0..M {
-                        s += a[m][n] * v[n];
-                    }
-                    s
-                })
-            };
-            let mut hig = [[T::ZERO; S]; M];
+            let l = cholesky(&h, M).ok_or(LqError::NotPositiveDefinite)?;
+            let mut w = g;
+            solve_lower(&l, M, &mut w);
+            let mut wv = [hv];
+            // w = L⁻¹h, as a one-column system.
+            let mut hcol = [[T::ZERO; 1]; M];
             for m in 0..M {
-                for n in 0..M {
-                    for j in 0..S {
-                        hig[m][j] += hinv[m][n] * g[n][j];
-                    }
-                }
+                hcol[m][0] = wv[0][m];
             }
-            let hih = mat_vec(&hinv, &hv);
+            solve_lower(&l, M, &mut hcol);
+            for m in 0..M {
+                wv[0][m] = hcol[m][0];
+            }
             let st = &mut self.stages[k];
             st.pivots = elim.pivots;
             st.remainders = elim.remainders;
@@ -294,96 +286,95 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             st.carried = carried.len();
             st.order = ord;
             let q = elim.pivots;
+            // Pivots E u = e − F x with orthonormal E rows: Z = L⁻¹Eᵀ, S_E = ZᵀZ = L_E L_Eᵀ,
+            // D = F − ZᵀW, δ = −Zᵀw − e, Y = L_E⁻¹D, y = L_E⁻¹δ, N_ν = L_E⁻ᵀY, n_ν = L_E⁻ᵀy.
             let mut f = [[T::ZERO; S]; M];
-            let (mut nu_gain, mut nu_ff) = ([[T::ZERO; S]; M], [T::ZERO; M]);
-            let mut gain = [[T::ZERO; S]; M];
-            let mut ff = [T::ZERO; M];
-            for m in 0..M {
-                for j in 0..S {
-                    gain[m][j] = -hig[m][j];
-                }
-                ff[m] = -hih[m];
-            }
+            let mut y = [[T::ZERO; S]; M];
+            let mut yv = [[T::ZERO; 1]; M];
+            let mut z = [[T::ZERO; M]; M]; // Z (M×q), column i = L⁻¹ e_i
             if q > 0 {
+                let mut et = [[T::ZERO; M]; M];
+                for i in 0..q {
+                    for m in 0..M {
+                        et[m][i] = e[ord[i]][m];
+                    }
+                }
+                solve_lower(&l, M, &mut et);
+                z = et;
                 let mut se = [[T::ZERO; M]; M];
-                let mut hiet = [[T::ZERO; M]; M]; // H⁻¹Eᵀ, M×q
                 for i in 0..q {
-                    let col = mat_vec(&hinv, &e[ord[i]]);
-                    for m in 0..M {
-                        hiet[m][i] = col[m];
-                    }
-                }
-                for i in 0..q {
-                    for j in 0..q {
-                        let mut s = T::ZERO;
+                    for j in 0..=i {
+                        let mut v = T::ZERO;
                         for m in 0..M {
-                            s += e[ord[i]][m] * hiet[m][j];
+                            v += z[m][i] * z[m][j];
                         }
-                        se[i][j] = s;
+                        se[i][j] = v;
+                        se[j][i] = v;
                     }
                 }
-                let seinv = spd_inverse(&se, q).ok_or(LqError::NotPositiveDefinite)?;
-                let mut dmat = [[T::ZERO; S]; M];
-                let mut dd = [T::ZERO; M];
+                let le = cholesky(&se, q).ok_or(LqError::NotPositiveDefinite)?;
                 for i in 0..q {
-                    let (oi, ei) = (ord[i], &e[ord[i]]);
+                    let oi = ord[i];
                     f[i] = chain.phi_a(&phi[oi]);
-                    let mut ehih = T::ZERO;
+                    let mut zw = T::ZERO;
                     for m in 0..M {
-                        ehih += ei[m] * hih[m];
+                        zw += z[m][i] * wv[0][m];
                     }
-                    for j in 0..S {
-                        let mut ehig = T::ZERO;
+                    for c in 0..S {
+                        let mut v = T::ZERO;
                         for m in 0..M {
-                            ehig += ei[m] * hig[m][j];
+                            v += z[m][i] * w[m][c];
                         }
-                        dmat[i][j] = f[i][j] - ehig;
+                        y[i][c] = f[i][c] - v;
                     }
-                    dd[i] = -ehih - d[oi];
+                    yv[i][0] = -zw - d[oi];
                 }
+                solve_lower(&le, q, &mut y);
+                solve_lower(&le, q, &mut yv);
+                let mut nu_gain = y;
+                let mut nu_ff = yv;
+                solve_upper_t(&le, q, &mut nu_gain);
+                solve_upper_t(&le, q, &mut nu_ff);
+                for i in 0..M {
+                    st.nu_gain[i] = nu_gain[i];
+                    st.nu_ff[i] = nu_ff[i][0];
+                }
+            }
+            // K = −L⁻ᵀ(W + Z N_ν), κ = −L⁻ᵀ(w + Z n_ν).
+            let mut gain = w;
+            let mut ffc = [[T::ZERO; 1]; M];
+            for m in 0..M {
+                ffc[m][0] = wv[0][m];
                 for i in 0..q {
-                    for j in 0..q {
-                        let s = seinv[i][j];
-                        for c in 0..S {
-                            nu_gain[i][c] += s * dmat[j][c];
-                        }
-                        nu_ff[i] += s * dd[j];
+                    let zi = z[m][i];
+                    for c in 0..S {
+                        gain[m][c] += zi * st.nu_gain[i][c];
                     }
+                    ffc[m][0] += zi * st.nu_ff[i];
                 }
-                for m in 0..M {
-                    for i in 0..q {
-                        let w = hiet[m][i];
-                        for j in 0..S {
-                            gain[m][j] -= w * nu_gain[i][j];
-                        }
-                        ff[m] -= w * nu_ff[i];
-                    }
+            }
+            solve_upper_t(&l, M, &mut gain);
+            solve_upper_t(&l, M, &mut ffc);
+            for m in 0..M {
+                for c in 0..S {
+                    gain[m][c] = -gain[m][c];
                 }
+                st.ff[m] = -ffc[m][0];
             }
             st.gain = gain;
-            st.ff = ff;
-            st.nu_gain = nu_gain;
-            st.nu_ff = nu_ff;
 
-            // The cost-to-go of x_k: P' = AᵀPA + GᵀK + FᵀN_ν, p' = Aᵀp + Gᵀκ + Fᵀn_ν.
-            let apa = chain.at_p_a(&pm);
-            let mut next = apa;
+            // The cost-to-go of x_k: P' = AᵀPA − WᵀW + YᵀY (upper triangle, then mirrored),
+            // p' = Aᵀp + Gᵀκ + Fᵀn_ν.
+            let mut next = chain.at_x_upper(&chain.p_a(&pm));
             for a in 0..S {
-                for b in 0..S {
-                    let mut v = T::ZERO;
+                for b in a..S {
+                    let mut v = next[a][b];
                     for m in 0..M {
-                        v += g[m][a] * gain[m][b];
+                        v -= w[m][a] * w[m][b];
                     }
                     for i in 0..q {
-                        v += f[i][a] * nu_gain[i][b];
+                        v += y[i][a] * y[i][b];
                     }
-                    next[a][b] += v;
-                }
-            }
-            let half = T::of(0.5);
-            for a in 0..S {
-                for b in a + 1..S {
-                    let v = half * (next[a][b] + next[b][a]);
                     next[a][b] = v;
                     next[b][a] = v;
                 }
@@ -391,10 +382,10 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             let mut pnext = chain.phi_a(&pv);
             for a in 0..S {
                 for m in 0..M {
-                    pnext[a] += g[m][a] * ff[m];
+                    pnext[a] += g[m][a] * st.ff[m];
                 }
                 for i in 0..q {
-                    pnext[a] += f[i][a] * nu_ff[i];
+                    pnext[a] += f[i][a] * st.nu_ff[i];
                 }
             }
             pm = next;
@@ -463,6 +454,9 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             self.mu[k][..st.originals].copy_from_slice(&comb[..st.originals]);
             eta = [T::ZERO; P];
             eta[..st.carried].copy_from_slice(&comb[st.originals..st.originals + st.carried]);
+        }
+        if !self.mu.iter().flatten().all(|v| v.is_finite()) {
+            return Err(LqError::NonFinite);
         }
         Ok(())
     }

@@ -92,6 +92,14 @@ fn ratio<T: Real>(x: T, scale: T) -> T {
     x / scale.max(T::of(1e-30))
 }
 
+/// The larger of two values (`m` when `v` is NaN; the plan solver rejects non-finite plans).
+#[inline]
+fn up<T: Real>(m: &mut T, v: T) {
+    if v > *m {
+        *m = v;
+    }
+}
+
 /// Measures the KKT conditions of `plan` for working set `ws`.
 pub fn check<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
@@ -101,61 +109,52 @@ pub fn check<T: Real, const N: usize>(
 ) -> Kkt<T> {
     let p = sp.p;
     let mut out = Kkt::default();
-    let mut mu_scale = T::ZERO;
-    for k in 0..N {
-        for ax in 0..AXES {
-            for r in 0..ROWS {
-                if ws.side[ax][k][r] != 0 && sp.is_hard_box(r) {
-                    mu_scale = mu_scale.max(plan.mu[ax][k][r].abs());
-                }
-            }
-        }
-        if ws.disc[k] {
-            mu_scale = mu_scale.max(plan.nu[k].abs());
-        }
-    }
-    out.mu_scale = mu_scale;
-    let radius = p.rows[DISC].bound;
+    let bound: [T; ROWS] = core::array::from_fn(|r| p.rows[r].bound);
+    let inv: [T; ROWS] = core::array::from_fn(|r| T::ONE / bound[r]);
+    let hard: [bool; ROWS] = core::array::from_fn(|r| sp.is_hard_box(r));
+    let (radius, inv_radius) = (bound[DISC], inv[DISC]);
+    // Worst values in each condition's own units, made relative at the end.
+    let (mut mu_scale, mut wrong) = (T::ZERO, T::ZERO);
     for k in 0..N {
         let s = plan.braking_point(k);
         let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
-        let mut primal = ratio(norm - radius, radius);
+        up(&mut out.primal, (norm - radius) * inv_radius);
         if ws.disc[k] {
-            out.off_circle = out.off_circle.max(ratio((norm - radius).abs(), radius));
-            primal = primal.max(ratio(radius - norm, radius));
-            out.dual = out.dual.max(ratio(-plan.nu[k], mu_scale));
+            let off = (norm - radius).abs() * inv_radius;
+            up(&mut out.off_circle, off);
+            up(&mut out.primal, off);
+            up(&mut mu_scale, plan.nu[k].abs());
+            up(&mut wrong, -plan.nu[k]);
         }
-        out.primal = out.primal.max(primal);
         for ax in 0..AXES {
-            for r in 0..ROWS {
-                if r == DISC {
-                    continue;
-                }
-                let (y, b, side) = (plan.y[ax][k][r], p.rows[r].bound, ws.side[ax][k][r]);
-                let v = if sp.is_hard_box(r) {
-                    let mut v = ratio(y.abs() - b, b);
-                    if side != 0 {
-                        let target = if side > 0 { b } else { -b };
-                        v = v.max(ratio((y - target).abs(), b));
-                        let signed = if side > 0 {
-                            plan.mu[ax][k][r]
-                        } else {
-                            -plan.mu[ax][k][r]
-                        };
-                        out.dual = out.dual.max(ratio(-signed, mu_scale));
+            let (y, side, mu) = (&plan.y[ax][k], &ws.side[ax][k], &plan.mu[ax][k]);
+            for r in 0..DISC {
+                let (yr, b, sd) = (y[r], bound[r], side[r]);
+                let v = if hard[r] {
+                    if sd != 0 {
+                        let (target, signed) = if sd > 0 { (b, mu[r]) } else { (-b, -mu[r]) };
+                        up(&mut mu_scale, mu[r].abs());
+                        up(&mut wrong, -signed);
+                        (yr - target).abs()
+                    } else {
+                        yr.abs() - b
                     }
-                    v
-                } else if side != 0 {
+                } else if sd != 0 {
                     // Soft ω: the penalty is on where the excess is.
-                    let signed = if side > 0 { y } else { -y };
-                    ratio(b - signed, b)
+                    if sd > 0 {
+                        b - yr
+                    } else {
+                        b + yr
+                    }
                 } else {
-                    ratio(y.abs() - b, b)
+                    yr.abs() - b
                 };
-                out.primal = out.primal.max(v);
+                up(&mut out.primal, v * inv[r]);
             }
         }
     }
+    out.mu_scale = mu_scale;
+    out.dual = ratio(wrong, mu_scale);
     out.stationarity = stationarity(sp, chain, ws, plan);
     out
 }

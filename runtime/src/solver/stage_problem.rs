@@ -101,16 +101,24 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
     ) {
         for i in 0..NX {
             for j in 0..NX {
-                q[o + i][o + j] += self.tracking[i][j];
+                let t = self.tracking[i][j];
+                if t != T::ZERO {
+                    q[o + i][o + j] += t;
+                }
             }
         }
         let (w_s, w_t) = self.washout[ax];
         q[o][o] += w_s;
         q[o + 3][o + 3] += w_t;
         for out in &self.p.outputs {
+            if out.weight == T::ZERO {
+                continue;
+            }
             let wr = out.weight * self.reference(ax, out.target, k);
             for i in 0..NX {
-                l[o + i] -= wr * out.c[i];
+                if out.c[i] != T::ZERO {
+                    l[o + i] -= wr * out.c[i];
+                }
             }
         }
         if self.soft && soft_side != 0 {
@@ -135,9 +143,14 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
     pub fn stage_gradient(&self, ax: usize, k: usize, x: &[T; NX]) -> [T; NX] {
         let mut g = [T::ZERO; NX];
         for out in &self.p.outputs {
-            let e = dot6(&out.c, x) - self.reference(ax, out.target, k);
+            if out.weight == T::ZERO {
+                continue;
+            }
+            let we = out.weight * (dot6(&out.c, x) - self.reference(ax, out.target, k));
             for i in 0..NX {
-                g[i] += out.weight * e * out.c[i];
+                if out.c[i] != T::ZERO {
+                    g[i] += we * out.c[i];
+                }
             }
         }
         let (w_s, w_t) = self.washout[ax];
