@@ -125,7 +125,74 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     );
 }
 
+/// The f32 solver on the same loop (plant in f64): paths, solves, RMSE.
+fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
+    let tuning = Tuning::default();
+    let drive = scenario::load(name, tuning.dt).unwrap();
+    let refs = split::references(&drive, drive.default_scale, &tuning.filter);
+    let form = Formulation::new(&tuning, alg, N).with_soft_tilt_rate(soft);
+    let data = mca_codegen::kkt::ProblemData::build(&form, &Default::default()).unwrap();
+    let d32: &'static _ = Box::leak(Box::new(data.to_f32()));
+    let settings = Settings::<f32> {
+        soft_tilt_rate: soft,
+        ..Settings::default()
+    };
+    let mut solver = Box::new(Solver::<f32, N>::new(d32.problem(), settings).unwrap());
+    let mut r = Box::new(References::<f32, N>::default());
+    let mut plant = ModelPlant::new(tuning.dt);
+    let mut paths = std::collections::BTreeMap::new();
+    let mut solves = vec![];
+    let mut se = 0.0;
+    for i in 0..drive.len() {
+        let out = plant.output();
+        let x0 = [out[0].state(), out[1].state()].map(|x| x.map(|v| v as f32));
+        for ax in 0..2 {
+            let p = refs[ax].preview(i, N);
+            for k in 0..N {
+                r.f[ax][k] = p.f[k] as f32;
+                r.a[ax][k] = p.a[k] as f32;
+                r.g[ax][k] = p.g[k] as f32;
+            }
+            se += (out[ax].f - refs[ax].f[i]).powi(2);
+        }
+        let step = solver.step(&x0, &r);
+        *paths
+            .entry(format!("{:?}/{:?}", step.stats.path, step.status))
+            .or_insert(0usize) += 1;
+        if step.stats.path == mca_runtime::solver::Path::Admm
+            && paths.get("Admm/SolvedInaccurate").copied().unwrap_or(0) <= 3
+        {
+            println!("step {i}: {:?}", step.stats);
+            for r in solver.rounds() {
+                println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
+            }
+        }
+        solves.push(step.stats.refine.solves + step.stats.admm_iterations);
+        plant.step(step.command.map(|u| u.map(|v| v as f64)));
+    }
+    solves.sort();
+    println!(
+        "f32 {name} N={N} {} soft={soft}: rmse {:.5}; work median {} p99 {} max {}; {paths:?}",
+        alg.as_str(),
+        (se / (2.0 * drive.len() as f64)).sqrt(),
+        solves[solves.len() / 2],
+        solves[solves.len() * 99 / 100],
+        solves[solves.len() - 1]
+    );
+}
+
 fn main() {
+    if std::env::var("F32").is_ok() {
+        let args: Vec<String> = std::env::args().collect();
+        let name = args.get(1).map(|s| s.as_str()).unwrap_or("step");
+        let alg = Algorithm::parse(args.get(3).map(|s| s.as_str()).unwrap_or("fs")).unwrap();
+        let soft = args.get(5).is_some_and(|s| s == "soft");
+        match args.get(2).map(|s| s.as_str()) {
+            Some("25") => run32::<25>(name, alg, soft),
+            _ => run32::<40>(name, alg, soft),
+        }
+        return;
+    }
     let args: Vec<String> = std::env::args().collect();
     let name = args.get(1).map(|s| s.as_str()).unwrap_or("step");
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(40);

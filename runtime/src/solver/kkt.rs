@@ -35,8 +35,8 @@ pub struct KktTolerances<T> {
     /// Dual: how far a held limit's multiplier may have the wrong sign, as a fraction of the
     /// largest multiplier of the plan.
     pub dual: T,
-    /// Stationarity: the largest residual `|R u_k + Bᵀλ_{k+1}|` as a fraction of the largest
-    /// term in it.
+    /// Stationarity: the largest residual `|R u_k + Bᵀλ_{k+1}|` as a fraction of the sum of
+    /// its terms' magnitudes (what rounding in that sum can explain).
     pub stationarity: T,
 }
 
@@ -68,7 +68,7 @@ pub struct Kkt<T> {
     pub primal: T,
     /// Worst wrong-signed multiplier (fraction of the largest multiplier).
     pub dual: T,
-    /// Worst stationarity residual (fraction of the largest term).
+    /// Worst stationarity residual (fraction of its terms' magnitudes).
     pub stationarity: T,
     /// The largest multiplier (the dual scale).
     pub mu_scale: T,
@@ -159,8 +159,10 @@ pub fn check<T: Real, const N: usize>(
     out
 }
 
-/// The largest `|R u_k + Bᵀλ_{k+1}|` relative to the largest of its three terms (input
-/// cost, cost costate, constraint costate).
+/// The largest stationarity residual `|R u_k + Bᵀλ_{k+1}|` relative to the largest sum of
+/// the terms' magnitudes (`|R u_k| + |B|ᵀ λ̄_{k+1}`, with λ̄ the costate recursion run on
+/// absolute values): a normwise backward error, which the cancellation between the cost and
+/// constraint terms cannot inflate.
 fn stationarity<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
     chain: &ChainModel<T>,
@@ -169,18 +171,24 @@ fn stationarity<T: Real, const N: usize>(
 ) -> T {
     let p = sp.p;
     let rows: [[T; NX]; ROWS] = core::array::from_fn(|r| sp.row_vector(r));
+    let abs_chain = ChainModel {
+        a: chain.a.map(|r| r.map(|v| v.abs())),
+        b: chain.b.map(|v| v.abs()),
+    };
     let (mut worst, mut scale) = (T::ZERO, T::ZERO);
     for ax in 0..AXES {
-        let mut lam_cost = [T::ZERO; NX];
-        let mut lam_con = [T::ZERO; NX];
+        let mut lam = [T::ZERO; NX];
+        let mut lam_abs = [T::ZERO; NX];
         for k in (0..N).rev() {
-            let g = sp.stage_gradient(ax, k, &plan.x[ax][k]);
-            let mut con = [T::ZERO; NX];
+            let (g, g_abs) = sp.stage_gradient_and_magnitude(ax, k, &plan.x[ax][k]);
+            let mut con = g;
+            let mut con_abs = g_abs;
             for r in 0..ROWS {
                 if r != DISC && ws.side[ax][k][r] != 0 && sp.is_hard_box(r) {
                     let mu = plan.mu[ax][k][r];
                     for i in 0..NX {
                         con[i] += mu * rows[r][i];
+                        con_abs[i] += (mu * rows[r][i]).abs();
                     }
                 }
             }
@@ -190,20 +198,21 @@ fn stationarity<T: Real, const N: usize>(
                 let w = plan.nu[k] * s[ax] / norm;
                 for i in 0..NX {
                     con[i] += w * rows[DISC][i];
+                    con_abs[i] += (w * rows[DISC][i]).abs();
                 }
             }
-            let at_cost = chain.phi_a(&lam_cost);
-            let at_con = chain.phi_a(&lam_con);
+            let at = chain.phi_a(&lam);
+            let at_abs = abs_chain.phi_a(&lam_abs);
             for i in 0..NX {
-                lam_cost[i] = g[i] + at_cost[i];
-                lam_con[i] = con[i] + at_con[i];
+                lam[i] = con[i] + at[i];
+                lam_abs[i] = con_abs[i] + at_abs[i];
             }
-            let bc: [T; NU] = chain.phi_b(&lam_cost);
-            let bn: [T; NU] = chain.phi_b(&lam_con);
+            let bl: [T; NU] = chain.phi_b(&lam);
+            let bl_abs: [T; NU] = abs_chain.phi_b(&lam_abs);
             for m in 0..NU {
                 let ru = p.input_weight[m] * plan.u[ax][k][m];
-                worst = worst.max((ru + bc[m] + bn[m]).abs());
-                scale = scale.max(ru.abs()).max(bc[m].abs()).max(bn[m].abs());
+                up(&mut scale, ru.abs() + bl_abs[m]);
+                up(&mut worst, (ru + bl[m]).abs());
             }
         }
     }

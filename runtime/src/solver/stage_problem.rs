@@ -139,23 +139,39 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
         }
     }
 
-    /// The gradient of the true stage cost (no working set) at the state `x` of stage k.
-    pub fn stage_gradient(&self, ax: usize, k: usize, x: &[T; NX]) -> [T; NX] {
+    /// The gradient of the true stage cost (no working set) at the state `x` of stage k,
+    /// and the sum of its terms' magnitudes (for error-aware residual tests).
+    pub fn stage_gradient_and_magnitude(
+        &self,
+        ax: usize,
+        k: usize,
+        x: &[T; NX],
+    ) -> ([T; NX], [T; NX]) {
         let mut g = [T::ZERO; NX];
+        let mut m = [T::ZERO; NX];
         for out in &self.p.outputs {
             if out.weight == T::ZERO {
                 continue;
             }
-            let we = out.weight * (dot6(&out.c, x) - self.reference(ax, out.target, k));
+            let mut cx_abs = T::ZERO;
+            for i in 0..NX {
+                cx_abs += (out.c[i] * x[i]).abs();
+            }
+            let r = self.reference(ax, out.target, k);
+            let we = out.weight * (dot6(&out.c, x) - r);
+            let we_abs = (out.weight * (cx_abs + r.abs())).abs();
             for i in 0..NX {
                 if out.c[i] != T::ZERO {
                     g[i] += we * out.c[i];
+                    m[i] += we_abs * out.c[i].abs();
                 }
             }
         }
         let (w_s, w_t) = self.washout[ax];
         g[0] += w_s * x[0];
         g[3] += w_t * x[3];
+        m[0] += (w_s * x[0]).abs();
+        m[3] += (w_t * x[3]).abs();
         if self.soft {
             let c = self.row_vector(OMEGA);
             let w = dot6(&c, x);
@@ -163,12 +179,14 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
             let excess = w.abs() - b;
             if excess > T::ZERO {
                 let s = if w > T::ZERO { excess } else { -excess };
+                let wd = self.w_delta();
                 for i in 0..NX {
-                    g[i] += self.w_delta() * s * c[i];
+                    g[i] += wd * s * c[i];
+                    m[i] += (wd * (w.abs() + b) * c[i]).abs();
                 }
             }
         }
-        g
+        (g, m)
     }
 
     /// The true objective of a plan (states `x_{k+1}` and inputs per axis), constant terms
