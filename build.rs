@@ -2,13 +2,18 @@
 //!
 //! Reads `mca.toml` (the paper's tuning when absent), validates it, and for every horizon it
 //! names and both algorithms builds the generated solver's data (condensed problem, ρ levels,
-//! KKT factorizations) and emits it as Rust source into `OUT_DIR/solvers.rs` (large factor
-//! arrays as blobs beside it), which `src/lib.rs` includes. Files are rewritten only when their
-//! content changes, and the script reruns only when the tuning or the generator changes.
+//! KKT factorizations) and its explicit table, and emits both as Rust source into
+//! `OUT_DIR/solvers.rs` (large arrays as blobs beside it), which `src/lib.rs` includes.
+//!
+//! Tables come from `tables/`: a fresh one (computed for the problem the tuning poses) is used
+//! as it is; a stale or missing one is regenerated into `OUT_DIR/tables` with a
+//! `cargo:warning` (`mca tables regenerate` rewrites `tables/` itself). Files are rewritten
+//! only when their content changes, and the script reruns only when the tuning, the tables or
+//! the generator change.
 
 use mca_codegen::emit::{self, EmitSettings, ModuleSpec};
-use mca_codegen::kkt::{KktSettings, ProblemData};
-use mca_codegen::{Algorithm, Formulation};
+use mca_codegen::table::{self, Freshness};
+use mca_codegen::training::TrainingSettings;
 use std::path::Path;
 
 fn write_if_changed(path: &Path, bytes: &[u8]) {
@@ -23,6 +28,7 @@ fn write_if_changed(path: &Path, bytes: &[u8]) {
 fn main() {
     let tuning_path = Path::new("mca.toml");
     println!("cargo:rerun-if-changed=mca.toml");
+    println!("cargo:rerun-if-changed=tables");
     println!("cargo:rerun-if-changed=codegen/src");
     println!("cargo:rerun-if-changed=runtime/src/problem.rs");
     println!("cargo:rerun-if-changed=build.rs");
@@ -54,25 +60,54 @@ fn main() {
     );
     write_if_changed(&out.join("horizons.rs"), code.as_bytes());
 
-    let mut data = Vec::new();
-    for &n in &tuning.horizons {
-        for algorithm in [Algorithm::FrequencySplitting, Algorithm::Benchmark] {
-            let form = Formulation::new(&tuning, algorithm, n);
-            match ProblemData::build(&form, &KktSettings::default()) {
-                Ok(d) => data.push((algorithm, d)),
-                Err(e) => {
-                    eprintln!("error: N = {n}, {}: {e}", algorithm.as_str());
-                    std::process::exit(1);
-                }
-            }
+    let tables_dir = Path::new("tables");
+    if let Ok(entries) = std::fs::read_dir(tables_dir) {
+        for entry in entries.flatten() {
+            println!("cargo:rerun-if-changed={}", entry.path().display());
         }
     }
-    let specs: Vec<_> = data
+    let regenerated = out.join("tables");
+    if let Err(e) = std::fs::create_dir_all(&regenerated) {
+        eprintln!("error: cannot create {}: {e}", regenerated.display());
+        std::process::exit(1);
+    }
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let prepared = match table::prepare(
+        &tuning,
+        tables_dir,
+        &regenerated,
+        &TrainingSettings::default(),
+        threads,
+        &|_| {},
+    ) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: explicit tables: {e}");
+            std::process::exit(1);
+        }
+    };
+    for (p, _, _) in &prepared {
+        let name = table::file_name(p.expected.n, p.expected.algorithm);
+        match p.before {
+            Freshness::Stale | Freshness::Missing => println!(
+                "cargo:warning=tables/{name} is {}: regenerated into OUT_DIR for this build; \
+                 run `mca tables regenerate` to update tables/",
+                if p.before == Freshness::Stale { "stale" } else { "missing" }
+            ),
+            Freshness::Untrainable => println!(
+                "cargo:warning=N = {} cannot be trained (not in mca_codegen::table::TRAINABLE_HORIZONS): \
+                 its solver has no explicit table",
+                p.expected.n
+            ),
+            Freshness::Fresh => {}
+        }
+    }
+    let specs: Vec<_> = prepared
         .iter()
-        .map(|(algorithm, data)| ModuleSpec {
-            algorithm: *algorithm,
+        .map(|(p, data, file)| ModuleSpec {
+            algorithm: p.expected.algorithm,
             data,
-            table: None,
+            table: file.as_ref().map(|f| &f.data),
         })
         .collect();
     let header = format!(

@@ -1,15 +1,19 @@
 //! Generates the f32 solver modules the firmware runs (N = 25 and 40, frequency splitting)
-//! from the repository's tuning file, and puts `memory.x` where the linker finds it.
+//! from the repository's tuning file, with their explicit tables from `../tables` (a stale
+//! one is regenerated into `OUT_DIR`, as the root build does), and puts `memory.x` where the
+//! linker finds it.
 
 use mca_codegen::emit::{self, EmitSettings, FloatType, ModuleSpec};
-use mca_codegen::kkt::{KktSettings, ProblemData};
-use mca_codegen::{Algorithm, Formulation, Tuning};
+use mca_codegen::table::{self, Freshness};
+use mca_codegen::training::TrainingSettings;
+use mca_codegen::{Algorithm, Tuning};
 use std::path::{Path, PathBuf};
 
 fn main() {
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let tuning_path = Path::new("../mca.toml");
     println!("cargo:rerun-if-changed=../mca.toml");
+    println!("cargo:rerun-if-changed=../tables");
     println!("cargo:rerun-if-changed=../codegen/src");
     println!("cargo:rerun-if-changed=memory.x");
     println!("cargo:rerun-if-changed=build.rs");
@@ -17,22 +21,40 @@ fn main() {
         eprintln!("error: {e}");
         std::process::exit(1)
     });
-    let data: Vec<ProblemData> = [25, 40]
+    // The firmware's horizons only.
+    let tuning = Tuning {
+        horizons: vec![25, 40],
+        ..tuning
+    };
+    let regenerated = out.join("tables");
+    std::fs::create_dir_all(&regenerated).expect("OUT_DIR is writable");
+    let prepared = table::prepare(
+        &tuning,
+        Path::new("../tables"),
+        &regenerated,
+        &TrainingSettings::default(),
+        2,
+        &|_| {},
+    )
+    .unwrap_or_else(|e| {
+        eprintln!("error: explicit tables: {e}");
+        std::process::exit(1)
+    });
+    for (p, _, _) in &prepared {
+        if matches!(p.before, Freshness::Stale | Freshness::Missing) {
+            println!(
+                "cargo:warning=tables/{} is not fresh: regenerated into OUT_DIR",
+                table::file_name(p.expected.n, p.expected.algorithm)
+            );
+        }
+    }
+    let specs: Vec<_> = prepared
         .iter()
-        .map(|&n| {
-            let form = Formulation::new(&tuning, Algorithm::FrequencySplitting, n);
-            ProblemData::build(&form, &KktSettings::default()).unwrap_or_else(|e| {
-                eprintln!("error: N = {n}: {e}");
-                std::process::exit(1)
-            })
-        })
-        .collect();
-    let specs: Vec<_> = data
-        .iter()
-        .map(|data| ModuleSpec {
+        .filter(|(p, _, _)| p.expected.algorithm == Algorithm::FrequencySplitting)
+        .map(|(_, data, file)| ModuleSpec {
             algorithm: Algorithm::FrequencySplitting,
             data,
-            table: None,
+            table: file.as_ref().map(|f| &f.data),
         })
         .collect();
     let settings = EmitSettings {

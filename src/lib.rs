@@ -11,7 +11,6 @@ pub mod bench;
 pub mod drive;
 pub mod emulator;
 pub mod export;
-pub mod filter;
 pub mod hexapod;
 pub mod metrics;
 pub mod online;
@@ -27,6 +26,7 @@ pub mod split;
 pub mod trace;
 pub mod vestibular;
 
+pub use mca_codegen::filter;
 pub use mca_codegen::{Algorithm, Formulation, Tuning};
 
 /// What `build.rs` generated from the tuning file: the horizon list and, per horizon and

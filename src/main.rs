@@ -153,6 +153,12 @@ enum Command {
         #[arg(long)]
         tuning: Option<PathBuf>,
     },
+    /// The explicit tables in DIR (default tables/): check them against the tuning, or
+    /// regenerate the stale ones.
+    Tables {
+        #[command(subcommand)]
+        action: TablesAction,
+    },
     /// Prints the paper's scaling-factor recommendation for a scenario.
     RecommendScale {
         /// step, multisine, slalom, or a drive CSV.
@@ -161,6 +167,30 @@ enum Command {
         /// Tuning file (its limits enter the formula).
         #[arg(long)]
         tuning: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum TablesAction {
+    /// Lists every table the tuning expects and whether it is fresh (computed for the problem
+    /// the tuning poses); exits with status 1 if any is stale or missing.
+    Check {
+        /// Tuning file (default: mca.toml if present).
+        #[arg(long)]
+        tuning: Option<PathBuf>,
+        /// Table folder.
+        #[arg(long, default_value = "tables")]
+        dir: PathBuf,
+    },
+    /// Trains the stale and missing tables anew into DIR, in parallel over horizons and
+    /// algorithms, with a progress bar; fresh tables are left as they are.
+    Regenerate {
+        /// Tuning file (default: mca.toml if present).
+        #[arg(long)]
+        tuning: Option<PathBuf>,
+        /// Table folder.
+        #[arg(long, default_value = "tables")]
+        dir: PathBuf,
     },
 }
 
@@ -426,6 +456,75 @@ fn bench_cmd(a: BenchArgs) -> Result<(), Error> {
     Ok(())
 }
 
+/// `mca tables check`: true when every trainable table is fresh.
+fn tables_check(tuning: Option<&Path>, dir: &Path) -> Result<bool, Error> {
+    use mca_codegen::table::{self, Freshness};
+    let tuning = load_tuning(tuning)?;
+    let list = table::expected(&tuning, dir).map_err(|e| Error::Usage(e.to_string()))?;
+    let mut fresh = true;
+    for (e, _) in &list {
+        let state = table::freshness(e);
+        let word = match state {
+            Freshness::Fresh => "fresh",
+            Freshness::Stale => "stale",
+            Freshness::Missing => "missing",
+            Freshness::Untrainable => "no table (horizon not trainable)",
+        };
+        fresh &= matches!(state, Freshness::Fresh | Freshness::Untrainable);
+        println!("{}  {word}", e.path.display());
+    }
+    Ok(fresh)
+}
+
+/// `mca tables regenerate`: trains the stale and missing tables into `dir`.
+fn tables_regenerate(tuning: Option<&Path>, dir: &Path) -> Result<(), Error> {
+    use mca_codegen::table::{self, Freshness};
+    use mca_codegen::training::TrainingSettings;
+    use std::io::IsTerminal;
+    let tuning = load_tuning(tuning)?;
+    create_out(dir)?;
+    let list = table::expected(&tuning, dir).map_err(|e| Error::Usage(e.to_string()))?;
+    let bar = indicatif::ProgressBar::new(list.len() as u64);
+    if !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} tables {msg} ({elapsed})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let started = std::time::Instant::now();
+    let done = table::prepare(
+        &tuning,
+        dir,
+        dir,
+        &TrainingSettings::default(),
+        threads,
+        &|e| {
+            bar.set_message(table::file_name(e.n, e.algorithm));
+            bar.inc(1);
+        },
+    )
+    .map_err(|e| Error::Output {
+        path: dir.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    })?;
+    bar.finish_and_clear();
+    let mut trained = 0;
+    for (p, _, _) in &done {
+        if matches!(p.before, Freshness::Stale | Freshness::Missing) && p.used.is_some() {
+            trained += 1;
+            println!("{}  regenerated", p.expected.path.display());
+        }
+    }
+    println!(
+        "{trained} of {} tables regenerated in {:.0} s",
+        done.len(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn recommend_cmd(spec: &str, tuning: Option<&Path>) -> Result<(), Error> {
     let tuning = load_tuning(tuning)?;
     let drive = scenario::load(spec, tuning.dt)?;
@@ -511,6 +610,16 @@ fn main() -> ExitCode {
             out: out.as_deref(),
         }),
         Command::RecommendScale { scenario, tuning } => recommend_cmd(scenario, tuning.as_deref()),
+        Command::Tables {
+            action: TablesAction::Check { tuning, dir },
+        } => match tables_check(tuning.as_deref(), dir) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(1),
+            Err(e) => Err(e),
+        },
+        Command::Tables {
+            action: TablesAction::Regenerate { tuning, dir },
+        } => tables_regenerate(tuning.as_deref(), dir),
         Command::Reproduce {
             out,
             quick,

@@ -5,7 +5,6 @@
 //! of rounding. The low-pass is a Butterworth of the tuning's order at the cut-off, causal by
 //! default, zero-phase on request (the drive is known in advance).
 
-use crate::filter::LowPass;
 use crate::scenario::Drive;
 use mca_codegen::tuning::Filter;
 use mca_codegen::AxisPreview;
@@ -21,18 +20,7 @@ pub struct AxisReference {
     pub g: Vec<f64>,
 }
 
-/// Splits a scaled reference `f` into `(â, Ĝ)`.
-pub fn split(f: &[f64], filter: &Filter, dt: f64) -> (Vec<f64>, Vec<f64>) {
-    let g = if filter.zero_phase {
-        // Settle for many time constants of the cut-off.
-        LowPass::butterworth_zero_phase(filter.order, filter.cutoff_hz, dt)
-            .apply_zero_phase(f, 10.0 / filter.cutoff_hz)
-    } else {
-        LowPass::butterworth(filter.order, filter.cutoff_hz, dt).apply(f)
-    };
-    let a = f.iter().zip(&g).map(|(f, g)| f - g).collect();
-    (a, g)
-}
+pub use mca_codegen::filter::complementary_split as split;
 
 impl AxisReference {
     /// Scales the vehicle acceleration by `k` and splits it.

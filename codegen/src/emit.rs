@@ -123,7 +123,7 @@ fn floats(v: &[f64], what: &str) -> Result<Vec<TokenStream>, EmitError> {
 fn module(
     spec: &ModuleSpec,
     settings: &EmitSettings,
-) -> Result<(TokenStream, Option<(String, Vec<u8>)>), EmitError> {
+) -> Result<(TokenStream, Vec<(String, Vec<u8>)>), EmitError> {
     let d = spec.data;
     let name = module_name(d.n, spec.algorithm);
     let ident = format_ident!("{}", name);
@@ -238,7 +238,7 @@ fn module(
         (items, quote!(&FACTORS), None)
     };
 
-    let table_items = table_items(spec.table, n)?;
+    let (table_items, table_blob) = table_items(spec.table, &name, n, settings)?;
     let tokens = quote! {
         #[doc = #doc]
         pub mod #ident {
@@ -277,51 +277,95 @@ fn module(
             }
         }
     };
-    Ok((tokens, blob))
+    Ok((tokens, blob.into_iter().chain(table_blob).collect()))
 }
 
 /// The statics of a module's explicit table and its `table()` (which returns `None` when no
-/// table is built).
-fn table_items(table: Option<&TableData>, n: usize) -> Result<TokenStream, EmitError> {
+/// table is built). The points go into a blob beside the source when there are more values
+/// than [`EmitSettings::blob_threshold`], as the factors do.
+fn table_items(
+    table: Option<&TableData>,
+    name: &str,
+    n: usize,
+    settings: &EmitSettings,
+) -> Result<(TokenStream, Option<(String, Vec<u8>)>), EmitError> {
     let ty = float_type();
     let Some(t) = table else {
-        return Ok(quote! {
+        let tokens = quote! {
             /// The explicit table: none is built for this module.
             pub fn table() -> Option<mca_runtime::table::Table<'static, #ty>> {
                 None
             }
-        });
+        };
+        return Ok((tokens, None));
     };
     let n_lit = Literal::usize_unsuffixed(n);
     let features = Literal::usize_unsuffixed(mca_runtime::table::FEATURES);
     let scale = floats(&t.scale, "table scale")?;
-    let points = t
-        .points
-        .iter()
-        .map(|p| {
-            let v = floats(p, "table point")?;
-            Ok(quote!([#(#v),*]))
-        })
-        .collect::<Result<Vec<_>, EmitError>>()?;
     let (np, nsets, nruns) = (
         Literal::usize_unsuffixed(t.points.len()),
         Literal::usize_unsuffixed(t.set_start.len()),
         Literal::usize_unsuffixed(t.runs.len()),
     );
+    let values = t.points.len() * mca_runtime::table::FEATURES;
+    let (points_items, points_expr, blob) = if values > settings.blob_threshold {
+        let file = format!("{name}.table.bin");
+        let bytes: Vec<u8> = match settings.float {
+            FloatType::F64 => t
+                .points
+                .iter()
+                .flatten()
+                .flat_map(|v| (*v as f64).to_le_bytes())
+                .collect(),
+            FloatType::F32 => t
+                .points
+                .iter()
+                .flatten()
+                .flat_map(|v| v.to_le_bytes())
+                .collect(),
+        };
+        let items = quote! {
+            /// The training points' bytes (little-endian floats), aligned to be read in place.
+            static TABLE_POINT_BYTES: &super::Aligned<[u8]> =
+                &super::Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/", #file)));
+        };
+        let expr = quote! {
+            {
+                let p: &'static [[#ty; #features]] = bytemuck::try_cast_slice(&TABLE_POINT_BYTES.0).ok()?;
+                if p.len() != #np { return None; }
+                p
+            }
+        };
+        (items, expr, Some((file, bytes)))
+    } else {
+        let points = t
+            .points
+            .iter()
+            .map(|p| {
+                let v: Vec<f64> = p.iter().map(|x| *x as f64).collect();
+                let v = floats(&v, "table point")?;
+                Ok(quote!([#(#v),*]))
+            })
+            .collect::<Result<Vec<_>, EmitError>>()?;
+        let items = quote! {
+            /// Training points' features, in k-d tree order.
+            pub static TABLE_POINTS: [[#ty; #features]; #np] = [#(#points),*];
+        };
+        (items, quote!(&TABLE_POINTS), None)
+    };
     let split = t.split.iter().map(|v| Literal::u8_unsuffixed(*v));
     let set_of = t.set_of.iter().map(|v| Literal::u16_unsuffixed(*v));
     let set_start = t.set_start.iter().map(|v| Literal::u32_unsuffixed(*v));
     let runs = t.runs.iter().map(|v| Literal::u32_unsuffixed(*v));
     let doc = format!(
-        " The explicit table: {} training points, {} distinct working sets, {} runs (tuning hash {:016x}).",
+        " The explicit table: {} training points, {} distinct working sets, {} runs (problem hash {:016x}).",
         t.points.len(),
         t.set_start.len().saturating_sub(1),
         t.runs.len(),
         t.problem_hash
     );
-    Ok(quote! {
-        /// Training points' features, in k-d tree order.
-        pub static TABLE_POINTS: [[#ty; #features]; #np] = [#(#points),*];
+    let tokens = quote! {
+        #points_items
         /// Split dimension of each tree node.
         pub static TABLE_SPLIT: [u8; #np] = [#(#split),*];
         /// Working set of each point.
@@ -336,14 +380,15 @@ fn table_items(table: Option<&TableData>, n: usize) -> Result<TokenStream, EmitE
             Some(mca_runtime::table::Table {
                 n: #n_lit,
                 scale: [#(#scale),*],
-                points: &TABLE_POINTS,
+                points: #points_expr,
                 split: &TABLE_SPLIT,
                 set_of: &TABLE_SET_OF,
                 set_start: &TABLE_SET_START,
                 runs: &TABLE_RUNS,
             })
         }
-    })
+    };
+    Ok((tokens, blob))
 }
 
 /// Emits every module, the dispatch by (algorithm, horizon), and a header naming the tuning.

@@ -5,22 +5,26 @@
 //! - [`model`]: the per-axis triple-integrator model and its quantities.
 //! - [`condense`]: prediction matrices (quantities as affine maps of x₀ and the inputs).
 //! - [`washout`]: the adaptive washout weights.
+//! - [`filter`]: the Butterworth low-pass and the complementary split of the references.
 //! - [`braking`]: the braking constraints.
 //! - [`problem`]: the step's QP/SOCP in condensed and sparse form.
 //! - [`qp`]: the solver-neutral QP type.
 //! - [`emit`]: the generated solver modules as formatted Rust source.
 //! - [`kkt`]: the generated solver's data and its offline KKT factorizations.
-//! - [`table`]: explicit tables as files, their header and staleness.
+//! - [`table`]: explicit tables as files, their header and staleness; their construction.
+//! - [`training`]: the generated drives the tables are trained on, solved exactly.
 #![warn(missing_docs)]
 
 pub mod braking;
 pub mod condense;
 pub mod emit;
+pub mod filter;
 pub mod kkt;
 pub mod model;
 pub mod problem;
 pub mod qp;
 pub mod table;
+pub mod training;
 pub mod tuning;
 pub mod washout;
 

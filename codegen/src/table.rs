@@ -48,8 +48,8 @@ pub struct TableData {
     pub problem_hash: u64,
     /// Per-feature scale of the distance.
     pub scale: Vec<f64>,
-    /// Points in k-d tree order (each [`FEATURES`] values).
-    pub points: Vec<Vec<f64>>,
+    /// Points in k-d tree order (each [`FEATURES`] values; f32 is plenty for a lookup).
+    pub points: Vec<[f32; FEATURES]>,
     /// Split dimension per node.
     pub split: Vec<u8>,
     /// Working set of each point.
@@ -177,4 +177,277 @@ impl TableFile {
     pub fn is_fresh(&self, hash: u64) -> bool {
         self.header.problem_hash == hash && self.data.problem_hash == hash
     }
+}
+
+/// Horizons a table can be trained for (the runtime solver is sized at compile time, so
+/// training instantiates it for each of these). A tuning's horizon outside the list gets no
+/// table; its generated solver then has the shifted candidate only.
+pub const TRAINABLE_HORIZONS: [usize; 16] = [
+    5, 10, 15, 20, 25, 30, 35, 40, 50, 60, 75, 80, 100, 120, 150, 200,
+];
+
+/// Builds a table from training samples: distinct working sets, the points evenly
+/// subsampled to `max_points`, per-feature scales 1/(standard deviation), and the k-d tree
+/// (median split on the feature of widest scaled spread).
+pub fn build(
+    samples: &[crate::training::Sample],
+    max_points: usize,
+    problem_hash: u64,
+) -> TableData {
+    use std::collections::HashMap;
+    let stride = samples.len().div_ceil(max_points.max(1)).max(1);
+    let kept: Vec<&crate::training::Sample> = samples.iter().step_by(stride).collect();
+    let mut set_index: HashMap<&[u32], u16> = HashMap::new();
+    let mut set_start = vec![0u32];
+    let mut runs = Vec::new();
+    let mut points: Vec<(Vec<f64>, u16)> = Vec::with_capacity(kept.len());
+    for s in &kept {
+        let next = set_index.len();
+        if next >= u16::MAX as usize && !set_index.contains_key(&s.runs[..]) {
+            continue;
+        }
+        let id = *set_index.entry(&s.runs[..]).or_insert_with(|| {
+            runs.extend_from_slice(&s.runs);
+            set_start.push(runs.len() as u32);
+            next as u16
+        });
+        points.push((s.feature.to_vec(), id));
+    }
+    let count = points.len().max(1) as f64;
+    let scale: Vec<f64> = (0..FEATURES)
+        .map(|j| {
+            let mean = points.iter().map(|p| p.0[j]).sum::<f64>() / count;
+            let var = points.iter().map(|p| (p.0[j] - mean).powi(2)).sum::<f64>() / count;
+            1.0 / var.sqrt().max(1e-3)
+        })
+        .collect();
+    let mut split = vec![0u8; points.len()];
+    fn tree(p: &mut [(Vec<f64>, u16)], s: &mut [u8], scale: &[f64]) {
+        if p.is_empty() {
+            return;
+        }
+        let spread = |j: usize| {
+            let (lo, hi) = p.iter().fold((f64::MAX, f64::MIN), |(l, h), q| {
+                (l.min(q.0[j]), h.max(q.0[j]))
+            });
+            (hi - lo) * scale[j]
+        };
+        let dim = (0..FEATURES)
+            .max_by(|&a, &b| spread(a).total_cmp(&spread(b)))
+            .unwrap_or(0);
+        p.sort_by(|a, b| a.0[dim].total_cmp(&b.0[dim]));
+        let mid = p.len() / 2;
+        s[mid] = dim as u8;
+        let (l, r) = p.split_at_mut(mid);
+        let (sl, sr) = s.split_at_mut(mid);
+        tree(l, sl, scale);
+        tree(&mut r[1..], &mut sr[1..], scale);
+    }
+    tree(&mut points, &mut split, &scale);
+    TableData {
+        problem_hash,
+        scale,
+        set_of: points.iter().map(|p| p.1).collect(),
+        points: points
+            .into_iter()
+            .map(|p| core::array::from_fn(|j| p.0[j] as f32))
+            .collect(),
+        split,
+        set_start,
+        runs,
+    }
+}
+
+/// Trains the table of one generated problem (`None` if its horizon is not in
+/// [`TRAINABLE_HORIZONS`]).
+pub fn train(
+    data: &ProblemData,
+    algorithm: Algorithm,
+    tuning: &crate::tuning::Tuning,
+    settings: &crate::training::TrainingSettings,
+) -> Option<TableFile> {
+    let hash = problem_hash(data, &tuning.filter);
+    macro_rules! horizons {
+        ($($n:literal),*) => {
+            match data.n {
+                $($n => crate::training::samples::<$n>(data, tuning, settings),)*
+                _ => return None,
+            }
+        };
+    }
+    let samples = horizons!(5, 10, 15, 20, 25, 30, 35, 40, 50, 60, 75, 80, 100, 120, 150, 200);
+    let table = build(&samples, settings.max_points, hash);
+    Some(TableFile {
+        header: TableHeader {
+            format: FORMAT_VERSION,
+            problem_hash: hash,
+            horizon: data.n as u32,
+            algorithm: algorithm.as_str().to_string(),
+            features: FEATURES as u32,
+            points: table.points.len() as u32,
+            sets: table.set_start.len().saturating_sub(1) as u32,
+            runs: table.runs.len() as u32,
+            training: format!("{} ({} exact steps)", settings.describe(), samples.len()),
+        },
+        data: table,
+    })
+}
+
+/// What a tuning expects in a table folder: per (horizon, algorithm) its file and the hash
+/// of its problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Expected {
+    /// Horizon N.
+    pub n: usize,
+    /// Algorithm.
+    pub algorithm: Algorithm,
+    /// The file in the folder.
+    pub path: PathBuf,
+    /// The hash the file must carry.
+    pub hash: u64,
+}
+
+/// The state of one expected table.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Freshness {
+    /// Present, and computed for the problem the tuning poses.
+    Fresh,
+    /// Present but computed for another problem (or another format).
+    Stale,
+    /// Not there.
+    Missing,
+    /// The horizon cannot be trained (not in [`TRAINABLE_HORIZONS`]).
+    Untrainable,
+}
+
+/// The tables a tuning expects in `dir`, with their problems' data.
+pub fn expected(
+    tuning: &crate::tuning::Tuning,
+    dir: &Path,
+) -> Result<Vec<(Expected, ProblemData)>, crate::kkt::KktError> {
+    let mut out = Vec::new();
+    for &n in &tuning.horizons {
+        for algorithm in [Algorithm::FrequencySplitting, Algorithm::Benchmark] {
+            let form = crate::problem::Formulation::new(tuning, algorithm, n);
+            let data = ProblemData::build(&form, &crate::kkt::KktSettings::default())?;
+            out.push((
+                Expected {
+                    n,
+                    algorithm,
+                    path: dir.join(file_name(n, algorithm)),
+                    hash: problem_hash(&data, &tuning.filter),
+                },
+                data,
+            ));
+        }
+    }
+    Ok(out)
+}
+
+/// Whether the table `e` names is fresh in its folder.
+pub fn freshness(e: &Expected) -> Freshness {
+    if !TRAINABLE_HORIZONS.contains(&e.n) {
+        return Freshness::Untrainable;
+    }
+    if !e.path.exists() {
+        return Freshness::Missing;
+    }
+    match TableFile::read(&e.path) {
+        Ok(f) if f.is_fresh(e.hash) && f.header.horizon as usize == e.n => Freshness::Fresh,
+        _ => Freshness::Stale,
+    }
+}
+
+/// Stack of a training thread, bytes.
+const STACK_BYTES: usize = 64 << 20;
+
+/// What [`prepare`] did with one table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Prepared {
+    /// The table.
+    pub expected: Expected,
+    /// Its state in the table folder before.
+    pub before: Freshness,
+    /// Where the table used now lives (the folder's, a regenerated one, or none).
+    pub used: Option<PathBuf>,
+}
+
+/// The tables of a tuning for a build: each fresh table of `dir` is used as it is; a stale
+/// or missing one is trained anew and written to `out` (the folder itself when `out` is
+/// `dir`, as `mca tables regenerate` does), in parallel on `threads` threads; `done` is
+/// called after each table. Returns what happened to each table and the data of each.
+pub fn prepare(
+    tuning: &crate::tuning::Tuning,
+    dir: &Path,
+    out: &Path,
+    settings: &crate::training::TrainingSettings,
+    threads: usize,
+    done: &(dyn Fn(&Expected) + Sync),
+) -> Result<Vec<(Prepared, ProblemData, Option<TableFile>)>, TableError> {
+    let list = expected(tuning, dir).map_err(|e| TableError::Format {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let jobs: Vec<_> = list
+        .into_iter()
+        .map(|(e, data)| {
+            let before = freshness(&e);
+            (e, data, before)
+        })
+        .collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    type Slot = std::sync::Mutex<Option<Result<(Option<PathBuf>, Option<TableFile>), TableError>>>;
+    let slots: Vec<Slot> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.clamp(1, jobs.len().max(1)) {
+            // A solver's workspace is built on the stack before it is boxed: room for N = 200.
+            let builder = std::thread::Builder::new().stack_size(STACK_BYTES);
+            let spawned = builder.spawn_scoped(scope, || loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some((e, data, before)) = jobs.get(i) else {
+                    break;
+                };
+                let result = match before {
+                    Freshness::Fresh => {
+                        TableFile::read(&e.path).map(|f| (Some(e.path.clone()), Some(f)))
+                    }
+                    Freshness::Untrainable => Ok((None, None)),
+                    Freshness::Stale | Freshness::Missing => {
+                        match train(data, e.algorithm, tuning, settings) {
+                            Some(file) => {
+                                let path = out.join(file_name(e.n, e.algorithm));
+                                file.write(&path).map(|_| (Some(path), Some(file)))
+                            }
+                            None => Ok((None, None)),
+                        }
+                    }
+                };
+                if let Ok(mut slot) = slots[i].lock() {
+                    *slot = Some(result);
+                }
+                done(e);
+            });
+            if spawned.is_err() {
+                break;
+            }
+        }
+    });
+    let mut result = Vec::with_capacity(jobs.len());
+    for ((expected, data, before), slot) in jobs.into_iter().zip(slots) {
+        let done = slot
+            .into_inner()
+            .ok()
+            .flatten()
+            .unwrap_or_else(|| Ok((None, None)))?;
+        result.push((
+            Prepared {
+                expected,
+                before,
+                used: done.0,
+            },
+            data,
+            done.1,
+        ));
+    }
+    Ok(result)
 }

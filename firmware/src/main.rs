@@ -10,9 +10,9 @@
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use mca_runtime::solver::{References, Settings, Solver};
 use mca_runtime::demo::{self, DemoConfig};
 use mca_runtime::problem::Problem;
+use mca_runtime::solver::{References, Settings, Solver};
 
 #[allow(dead_code)]
 mod generated {

@@ -20,17 +20,18 @@ use crate::solver::stage_problem::StageProblem;
 use crate::solver::working_set::WorkingSet;
 
 /// Dimension of the feature.
-pub const FEATURES: usize = 12;
+pub const FEATURES: usize = 16;
 /// The row code of a disc run.
 pub const DISC_RUN: u32 = 7;
 /// Depth of the search stack (a balanced tree of up to 2³² points).
 const STACK: usize = 33;
 
-/// The feature of a step's parameter, per axis: the braking position
-/// `s + c_v v T_s + ½ c_u a T_s²` and the displacement over the disc's radius, the tilt and
-/// the braking tilt over their limit, the tilt rate over its threshold, and the change of the
-/// tilt reference Ĝ over the horizon over what the threshold allows in that time
-/// (`g ω_th N dt`). Dimensionless, order one where the limits matter.
+/// The feature of a step's parameter, per axis (8 values): the braking position
+/// `s + c_v v T_s + ½ c_u a T_s²` over the disc's radius, the braking tilt and the tilt rate
+/// over their limits, the change of the tilt reference Ĝ over each quarter of the horizon
+/// over what the rate threshold allows in that time (`g ω_th N dt / 4`), and the mean of the
+/// translation reference â over the horizon over 1 m/s². Dimensionless, order one where the
+/// limits matter.
 pub fn feature<T: Real, const N: usize>(sp: &StageProblem<'_, '_, T, N>) -> [T; FEATURES] {
     let p = sp.p;
     let row = |r: Row, x: &[T; NX]| {
@@ -40,21 +41,27 @@ pub fn feature<T: Real, const N: usize>(sp: &StageProblem<'_, '_, T, N>) -> [T; 
     };
     let gravity = T::of(crate::GRAVITY);
     let omega = p.rows[Row::Omega as usize].bound;
-    let span = gravity * omega * p.dt * T::of(N as f64);
+    let quarter = gravity * omega * p.dt * T::of(N as f64 / 4.0);
     let mut f = [T::ZERO; FEATURES];
+    if N == 0 {
+        return f;
+    }
     for ax in 0..AXES {
         let x = &sp.x0[ax];
-        let o = 6 * ax;
+        let o = 8 * ax;
         f[o] = row(Row::SBrk, x);
-        f[o + 1] = row(Row::S, x);
-        f[o + 2] = row(Row::Theta, x);
-        f[o + 3] = row(Row::ThetaBrk, x);
-        f[o + 4] = row(Row::Omega, x);
-        f[o + 5] = if N > 0 {
-            (sp.refs.g[ax][N - 1] - sp.refs.g[ax][0]) / span
-        } else {
-            T::ZERO
-        };
+        f[o + 1] = row(Row::ThetaBrk, x);
+        f[o + 2] = row(Row::Omega, x);
+        let g = &sp.refs.g[ax];
+        let at = |q: usize| g[(q * (N - 1)) / 4];
+        for q in 0..4 {
+            f[o + 3 + q] = (at(q + 1) - at(q)) / quarter;
+        }
+        let mut mean = T::ZERO;
+        for v in &sp.refs.a[ax] {
+            mean += *v;
+        }
+        f[o + 7] = mean / T::of(N as f64);
     }
     f
 }

@@ -2,8 +2,10 @@
 //!
 //! One step, from the measured state and the previewed references ([`Solver::step`]):
 //!
-//! 1. **candidates** for the optimal working set: the previous step's, shifted by one stage,
-//!    and the explicit table's ([`crate::table`]) when the shifted one is not optimal;
+//! 1. **candidates** for the optimal working set: the previous step's, shifted by one stage
+//!    (the empty set on a cold step), and the explicit table's ([`crate::table`]) when that
+//!    one is not optimal (on cold steps; on warm ones too with
+//!    [`Settings::table_on_warm_steps`]); the refinement goes on from the nearer of the two;
 //! 2. **the exact plan** of a candidate ([`plan`]: an equality-constrained LQ problem solved by
 //!    a Riccati recursion with stage-wise elimination, [`equality_lq`]), accepted only on the
 //!    complete KKT check ([`kkt`]);
@@ -105,6 +107,10 @@ pub struct Settings<T> {
     /// convergence): in the hybrid's fallback and in [`Mode::Admm`]. Default true; with false
     /// and [`Mode::Admm`], ADMM alone.
     pub refine_admm: bool,
+    /// Consult the explicit table also on warm steps (when the shifted set is not optimal),
+    /// not only on cold ones (no previous plan: the first step, after a reset or a fault).
+    /// Default false: on the paper's scenarios it adds solves on warm steps (README).
+    pub table_on_warm_steps: bool,
 }
 
 impl<T: Real> Default for Settings<T> {
@@ -118,6 +124,7 @@ impl<T: Real> Default for Settings<T> {
             soft_tilt_rate: false,
             admm: AdmmSettings::default(),
             refine_admm: true,
+            table_on_warm_steps: false,
         }
     }
 }
@@ -368,8 +375,10 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         } else {
             (WorkingSet::empty(), DiscLinearization::default())
         };
+        let cold = !self.planned;
         // The shifted set, one round: optimal as it is?
         let s = &self.settings;
+        let shifted = ws;
         let first = self.refinement.refine(
             sp,
             &self.chain,
@@ -389,11 +398,17 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             stats.budget_exhausted = true;
             return None;
         }
-        // The table's set, where it differs from the shifted one.
-        if let Some(table) = self.table {
+        // The table's set, where it differs from the shifted one: tried once, and refined
+        // further if its first working-set step is smaller than the shifted set's.
+        if let Some(table) = self
+            .table
+            .filter(|_| cold || self.settings.table_on_warm_steps)
+        {
+            let shifted_step = ws.distance(&shifted);
             let (mut tws, mut tlin) = (WorkingSet::empty(), lin);
-            if table.candidate(sp, &mut tws, &mut tlin, self.refinement.last()) && tws != ws {
+            if table.candidate(sp, &mut tws, &mut tlin, self.refinement.last()) && tws != shifted {
                 stats.table_tried = true;
+                let before = tws;
                 let outcome = self.refinement.refine(
                     sp,
                     &self.chain,
@@ -413,10 +428,10 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
                     stats.budget_exhausted = true;
                     return None;
                 }
-                // Go on from whichever candidate is nearer the optimum: the one whose plan
-                // needs fewer changes (the working-set step from it is smaller).
-                ws = tws;
-                lin = tlin;
+                if tws.distance(&before) < shifted_step {
+                    ws = tws;
+                    lin = tlin;
+                }
             }
         }
         // Refine the last candidate tried (its working-set step is taken in the first round).

@@ -1,5 +1,9 @@
 //! Butterworth low-pass filters as cascades of second-order sections (bilinear transform with
-//! pre-warping, so the discrete filter is −3 dB exactly at the cut-off), causal or zero-phase.
+//! pre-warping, so the discrete filter is −3 dB exactly at the cut-off), causal or zero-phase,
+//! and the complementary split of a reference into its tilt and translation parts. The
+//! application's references and the explicit tables' training references both come from here.
+
+use crate::tuning::Filter;
 
 use std::f64::consts::PI;
 
@@ -119,4 +123,18 @@ impl LowPass {
         y.reverse();
         y[pad..pad + x.len()].to_vec()
     }
+}
+
+/// Splits a scaled reference `f` into `(â, Ĝ)`: `Ĝ` the tuning's Butterworth low-pass of `f`
+/// (causal, or zero-phase on request), `â = f − Ĝ` its exact complement.
+pub fn complementary_split(f: &[f64], filter: &Filter, dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let g = if filter.zero_phase {
+        // Settle for many time constants of the cut-off.
+        LowPass::butterworth_zero_phase(filter.order, filter.cutoff_hz, dt)
+            .apply_zero_phase(f, 10.0 / filter.cutoff_hz)
+    } else {
+        LowPass::butterworth(filter.order, filter.cutoff_hz, dt).apply(f)
+    };
+    let a = f.iter().zip(&g).map(|(f, g)| f - g).collect();
+    (a, g)
 }
