@@ -14,7 +14,7 @@ fn solvers(c: &mut Criterion) {
     let n = 40;
     let alg = Algorithm::FrequencySplitting;
     let drive = mca::scenario::builtin("slalom", tuning.dt).expect("builtin");
-    let all = sequence(&drive, &tuning, alg, n, Some(1020));
+    let all = sequence(&drive, &tuning, alg, n, Some(1020), false);
     let stretch = &all[1000..1020];
     let form = Formulation::new(&tuning, alg, n);
     let mut group = c.benchmark_group("slalom_n40_20_steps");

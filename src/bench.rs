@@ -1,19 +1,30 @@
-//! `mca bench`: the generated solver against Clarabel and OSQP on the same QP sequences.
+//! `mca bench`: the generated solver's modes against Clarabel and OSQP on the same QP
+//! sequences.
 //!
-//! For each scenario and horizon the sequence is the closed loop of the generated solver on
+//! For each scenario and horizon the sequence is the closed loop of the generated hybrid on
 //! the model plant (its measured states and previews). Every solver then solves every step of
 //! that sequence in order, on this machine, in one run:
 //!
-//! - **generated**: the online ADMM, warm-started from its own previous step (shifted);
-//! - **Clarabel**: the sparse SOCP (disc as a true cone), cold, as on the reference path;
+//! - **hybrid**: the generated solver's default (shifted and table candidates, exact
+//!   active-set refinement, ADMM fallback), warm-started from its own previous step;
+//! - **admm+refine**: ADMM from its own shifted iterate with the exact refinement of its
+//!   working set at iterations 1, 2, 4, …, 32 and at convergence (the earlier ADMM + polish);
+//! - **admm**: ADMM alone, to its tolerances;
+//! - **Clarabel**: the sparse SOCP (disc as a true cone), cold, its setup inside the time, as
+//!   on the reference path;
 //! - **OSQP** 0.6: the same sparse QP with the disc as its circumscribed 16-gon (OSQP has no
 //!   cones), set up once; per step the washout's P values, q and the bounds are updated and
-//!   OSQP warm-starts from its previous solution. Tolerances eps_abs = 5e-6 (the generated
-//!   solver's primal tolerance) and eps_rel = 1e-6.
+//!   OSQP warm-starts from its previous solution (the updates inside the time). Tolerances
+//!   eps_abs = 5e-6 (ADMM's primal tolerance) and eps_rel = 1e-6.
 //!
-//! Times are wall-clock per step (updates included). Accuracy is measured the same way for all:
-//! the objective gap of the inputs against Clarabel's optimum, and the largest violation of
-//! the true (disc) constraints.
+//! Timing: each step is solved `repeats` times from the same state (the generated solvers
+//! from a copy of their state, OSQP from the same warm start, Clarabel cold anyway), the least
+//! time is the step's, and only the first solve's result is scored. Scoring is the same for
+//! all, on what each returned: the signed objective gap against Clarabel's optimum of the
+//! condensed QP (the variables the generated solvers have; every step up to N = 50, every
+//! tenth beyond, where its dense form is slow), the largest violation of the true (disc)
+//! constraints, and the count of steps exact to the claim (gap ≤ 1e-6 relative + 1e-9,
+//! violation ≤ 1e-7).
 
 use crate::plant::{ModelPlant, Plant};
 use crate::reference_solver;
@@ -22,6 +33,7 @@ use crate::simulate::{self, SimConfig, SolverKind};
 use crate::split;
 use mca_codegen::qp::{ConeQp, INFINITE_BOUND};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
+use mca_runtime::solver::{Mode, Settings};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -30,20 +42,32 @@ use std::time::Instant;
 pub struct SolverStats {
     /// Solver name.
     pub solver: String,
-    /// Median solve time per step, µs.
+    /// Median solve time per step, µs (each step's least over the repeats).
     pub median_us: f64,
     /// 99th percentile, µs.
     pub p99_us: f64,
     /// Maximum, µs.
     pub max_us: f64,
-    /// Median iterations.
+    /// Median iterations (generated: plan solves plus ADMM iterations).
     pub iterations_median: f64,
-    /// Steps whose solver status was not a solve.
+    /// Steps whose status was not a solve.
     pub failures: usize,
-    /// Largest relative objective gap against Clarabel (positive: worse).
+    /// Largest relative objective gap above Clarabel's optimum (0 if never above).
     pub worst_gap: f64,
+    /// Most negative relative gap (below Clarabel's optimum: Clarabel's own inaccuracy, or
+    /// an infeasible point; read with the violation).
+    pub lowest_gap: f64,
     /// Largest violation of the true constraints.
     pub worst_violation: f64,
+    /// Steps scored against Clarabel's condensed optimum.
+    pub scored: usize,
+    /// Of those, steps exact to the claim (gap ≤ 1e-6 rel. + 1e-9, violation ≤ 1e-7).
+    pub exact: usize,
+    /// Steps per status.
+    pub status_counts: BTreeMap<String, usize>,
+    /// The generated solver's work (candidates, factorizations, ADMM, budget).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub work: Option<crate::metrics::GeneratedWork>,
 }
 
 /// One (scenario, horizon) of the benchmark.
@@ -55,7 +79,11 @@ pub struct BenchRow {
     pub horizon: usize,
     /// Steps in the sequence.
     pub steps: usize,
-    /// Generated, Clarabel, OSQP.
+    /// Timing repeats per step.
+    pub repeats: usize,
+    /// Whether the tilt-rate bound was soft.
+    pub soft: bool,
+    /// Hybrid, ADMM with refinement, ADMM, Clarabel, OSQP.
     pub solvers: Vec<SolverStats>,
 }
 
@@ -68,23 +96,58 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
     v[i.min(v.len() - 1)]
 }
 
-fn stats(
-    name: &str,
-    mut times: Vec<f64>,
-    mut iters: Vec<f64>,
+/// Accumulates one solver's per-step results.
+#[derive(Default)]
+struct Tally {
+    times: Vec<f64>,
+    iters: Vec<f64>,
     failures: usize,
-    gap: f64,
+    worst_gap: f64,
+    lowest_gap: f64,
     viol: f64,
-) -> SolverStats {
-    SolverStats {
-        solver: name.into(),
-        median_us: percentile(&mut times, 0.5),
-        p99_us: percentile(&mut times, 0.99),
-        max_us: percentile(&mut times, 1.0),
-        iterations_median: percentile(&mut iters, 0.5),
-        failures,
-        worst_gap: gap,
-        worst_violation: viol,
+    scored: usize,
+    exact: usize,
+    status: BTreeMap<String, usize>,
+    work: Vec<mca_runtime::StepStats>,
+}
+
+impl Tally {
+    fn add(&mut self, time_us: f64, iterations: f64, status: &str, solved: bool) {
+        self.times.push(time_us);
+        self.iters.push(iterations);
+        self.failures += (!solved) as usize;
+        *self.status.entry(status.to_string()).or_insert(0) += 1;
+    }
+
+    /// Scores a solution `z` of the condensed QP against Clarabel's optimum `best`.
+    fn score(&mut self, qp: &ConeQp, z: &[f64], best: f64) {
+        let obj = qp.objective(z);
+        let gap = (obj - best) / best.abs().max(1e-9);
+        let viol = qp.max_violation(z);
+        self.worst_gap = self.worst_gap.max(gap);
+        self.lowest_gap = self.lowest_gap.min(gap);
+        self.viol = self.viol.max(viol);
+        self.scored += 1;
+        let exact = obj - best <= 1e-6 * best.abs() + 1e-9 && viol <= 1e-7;
+        self.exact += exact as usize;
+    }
+
+    fn finish(mut self, name: &str) -> SolverStats {
+        SolverStats {
+            solver: name.into(),
+            median_us: percentile(&mut self.times, 0.5),
+            p99_us: percentile(&mut self.times, 0.99),
+            max_us: percentile(&mut self.times, 1.0),
+            iterations_median: percentile(&mut self.iters, 0.5),
+            failures: self.failures,
+            worst_gap: self.worst_gap,
+            lowest_gap: self.lowest_gap,
+            worst_violation: self.viol,
+            scored: self.scored,
+            exact: self.exact,
+            status_counts: self.status,
+            work: (!self.work.is_empty()).then(|| crate::metrics::GeneratedWork::of(&self.work)),
+        }
     }
 }
 
@@ -95,12 +158,14 @@ pub fn sequence(
     algorithm: Algorithm,
     n: usize,
     max_steps: Option<usize>,
+    soft: bool,
 ) -> Vec<StepInput> {
     let refs = split::references(drive, drive.default_scale, &tuning.filter);
     let cfg = SimConfig {
         tuning: tuning.clone(),
         solver: SolverKind::Generated,
         max_steps,
+        soft_tilt_rate: Some(soft),
         ..SimConfig::reference(algorithm, n)
     };
     let Ok(mut solver) = simulate::generated_solver(&cfg) else {
@@ -228,6 +293,8 @@ pub struct OsqpRunner {
     form: Formulation,
     settings: osqp::Settings,
     problem: Option<osqp::Problem>,
+    /// The last solve's primal and dual iterate (the next solve's warm start).
+    last: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 impl OsqpRunner {
@@ -244,7 +311,38 @@ impl OsqpRunner {
             form,
             settings,
             problem: None,
+            last: None,
         }
+    }
+
+    /// Solves one step `repeats` times from the same warm start; the first solve's result,
+    /// the least time.
+    pub fn solve_repeated(&mut self, input: &StepInput, repeats: usize) -> Option<OsqpStep> {
+        let before = self.last.clone();
+        let first = self.solve(input)?;
+        let after = self.last.clone();
+        let mut best = first.time_us;
+        for _ in 1..repeats {
+            if let (Some(p), Some((x, y))) = (self.problem.as_mut(), before.as_ref()) {
+                if !x.is_empty() && !y.is_empty() {
+                    p.warm_start(x, y);
+                }
+            }
+            if let Some(again) = self.solve(input) {
+                best = best.min(again.time_us);
+            }
+        }
+        // The next step warm-starts from the first solve, as without repeats.
+        if let (Some(p), Some((x, y))) = (self.problem.as_mut(), after.as_ref()) {
+            if !x.is_empty() && !y.is_empty() {
+                p.warm_start(x, y);
+            }
+        }
+        self.last = after;
+        Some(OsqpStep {
+            time_us: best,
+            ..first
+        })
     }
 
     /// Solves one step (`None` if OSQP rejects the setup).
@@ -265,7 +363,22 @@ impl OsqpRunner {
         let status = prob.solve();
         let time_us = started.elapsed().as_secs_f64() * 1e6;
         let solved = matches!(status, osqp::Status::Solved(_));
-        let x = status.x().map(|x| x.to_vec()).unwrap_or_default();
+        // Scored on what OSQP returned: its iterate also when it stopped short.
+        let x = match &status {
+            osqp::Status::Solved(s)
+            | osqp::Status::SolvedInaccurate(s)
+            | osqp::Status::MaxIterationsReached(s)
+            | osqp::Status::TimeLimitReached(s) => s.x().to_vec(),
+            _ => Vec::new(),
+        };
+        let y = match &status {
+            osqp::Status::Solved(s)
+            | osqp::Status::SolvedInaccurate(s)
+            | osqp::Status::MaxIterationsReached(s)
+            | osqp::Status::TimeLimitReached(s) => s.y().to_vec(),
+            _ => Vec::new(),
+        };
+        self.last = Some((x.clone(), y));
         let (ni, ns) = (self.form.n_inputs(), self.form.n_slack());
         let mut z: Vec<f64> = x.iter().take(ni).copied().collect();
         z.resize(ni, 0.0);
@@ -279,6 +392,12 @@ impl OsqpRunner {
     }
 }
 
+/// Whether Clarabel's condensed optimum is computed for step `i` at horizon `n` (every step
+/// up to N = 50, every tenth beyond).
+fn scored_step(n: usize, i: usize) -> bool {
+    n <= 50 || i % 10 == 0
+}
+
 /// Benchmarks one sequence. `soft` selects the soft tilt-rate bound for every solver.
 pub fn bench_sequence(
     tuning: &Tuning,
@@ -286,132 +405,223 @@ pub fn bench_sequence(
     n: usize,
     inputs: &[StepInput],
     soft: bool,
+    repeats: usize,
 ) -> Vec<SolverStats> {
+    let repeats = repeats.max(1);
     let form = Formulation::new(tuning, algorithm, n).with_soft_tilt_rate(soft);
+    // The accuracy reference: Clarabel on the condensed QP (not timed).
+    let best: Vec<Option<(ConeQp, f64)>> = inputs
+        .iter()
+        .enumerate()
+        .map(|(i, input)| {
+            scored_step(n, i).then(|| {
+                let qp = form.condensed(input);
+                let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
+                (qp, r.objective)
+            })
+        })
+        .collect();
     let mut out = Vec::new();
-    // Clarabel first: its objectives are the reference for every gap.
-    let (mut times, mut iters, mut fails) = (vec![], vec![], 0);
-    let mut best = Vec::with_capacity(inputs.len());
-    let mut viol: f64 = 0.0;
-    for input in inputs {
-        let qp = form.sparse(input);
-        let t = Instant::now();
-        let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
-        times.push(t.elapsed().as_secs_f64() * 1e6);
-        iters.push(r.iterations as f64);
-        if !r.status.is_solved() {
-            fails += 1;
-        }
-        viol = viol.max(qp.max_violation(&r.z));
-        best.push(r.objective);
-    }
-    let clarabel = stats("clarabel", times, iters, fails, 0.0, viol);
 
-    let gap_of =
-        |qp: &ConeQp, z: &[f64], best: f64| (qp.objective(z) - best) / best.abs().max(1e-9);
-
-    // Generated.
+    // The generated solver in its three modes.
     let cfg = SimConfig {
         tuning: tuning.clone(),
         solver: SolverKind::Generated,
         soft_tilt_rate: Some(soft),
         ..SimConfig::reference(algorithm, n)
     };
-    if let Ok(mut solver) = simulate::generated_solver(&cfg) {
-        let (mut times, mut iters, mut fails) = (vec![], vec![], 0);
-        let (mut gap, mut viol): (f64, f64) = (0.0, 0.0);
-        for (input, &b) in inputs.iter().zip(&best) {
-            let t = Instant::now();
-            let s = solver.step(input);
-            times.push(t.elapsed().as_secs_f64() * 1e6);
-            iters.push(s.iterations as f64);
-            if !s.status.is_solved() {
-                fails += 1;
+    let hybrid = simulate::online_settings(&cfg);
+    let admm_refined = Settings {
+        mode: Mode::Admm,
+        refine_admm: true,
+        ..hybrid
+    };
+    let admm = Settings {
+        mode: Mode::Admm,
+        refine_admm: false,
+        ..hybrid
+    };
+    for (name, settings) in [
+        ("hybrid", hybrid),
+        ("admm+refine", admm_refined),
+        ("admm", admm),
+    ] {
+        let Ok(mut solver) = simulate::generated_solver_with(&cfg, settings) else {
+            continue;
+        };
+        let mut t = Tally::default();
+        for (input, best) in inputs.iter().zip(&best) {
+            let s = solver.step_repeated(input, repeats);
+            t.add(
+                s.solve_time_us,
+                s.iterations as f64,
+                s.status.as_str(),
+                s.status.is_solved(),
+            );
+            t.work.push(s.stats);
+            if let Some((qp, b)) = best {
+                let z = crate::export::full_solution(&form, input, solver.plan());
+                t.score(qp, &z, *b);
             }
-            let qp = form.condensed(input);
-            let z = crate::export::full_solution(&form, input, solver.plan());
-            gap = gap.max(gap_of(&qp, &z, b));
-            viol = viol.max(qp.max_violation(&z));
         }
-        out.push(stats("generated", times, iters, fails, gap, viol));
+        out.push(t.finish(name));
     }
-    out.push(clarabel);
+
+    // Clarabel: the sparse SOCP, cold, as on the reference path (its objective there is
+    // scored like everyone's, against the condensed optimum).
+    let mut t = Tally::default();
+    for (input, best) in inputs.iter().zip(&best) {
+        let qp = form.sparse(input);
+        let started = Instant::now();
+        let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
+        let mut time = started.elapsed().as_secs_f64() * 1e6;
+        for _ in 1..repeats {
+            let started = Instant::now();
+            let _ = reference_solver::solve_qp(&qp, &tuning.reference_solver);
+            time = time.min(started.elapsed().as_secs_f64() * 1e6);
+        }
+        t.add(
+            time,
+            r.iterations as f64,
+            r.status.as_str(),
+            r.status.is_solved(),
+        );
+        if let Some((cqp, b)) = best {
+            // Sparse variables: inputs, states, slacks; the condensed: inputs, slacks.
+            let (ni, ns) = (form.n_inputs(), form.n_slack());
+            let mut z: Vec<f64> = r.z.iter().take(ni).copied().collect();
+            z.extend(r.z.iter().skip(ni + 2 * 6 * n).take(ns));
+            z.resize(ni + ns, 0.0);
+            t.score(cqp, &z, *b);
+        }
+    }
+    out.push(t.finish("clarabel"));
 
     // OSQP on the sparse QP (disc as 16-gon), set up once, updated and warm-started per step.
     let mut runner = OsqpRunner::new(form.clone());
-    let (mut times, mut iters, mut fails) = (vec![], vec![], 0);
-    let (mut gap, mut viol): (f64, f64) = (0.0, 0.0);
-    for (input, &b) in inputs.iter().zip(&best) {
-        let Some(step) = runner.solve(input) else {
+    let mut t = Tally::default();
+    for (input, best) in inputs.iter().zip(&best) {
+        let Some(step) = runner.solve_repeated(input, repeats) else {
             break;
         };
-        times.push(step.time_us);
-        iters.push(step.iterations as f64);
-        if !step.solved {
-            fails += 1;
+        let status = if step.solved { "solved" } else { "unsolved" };
+        t.add(step.time_us, step.iterations as f64, status, step.solved);
+        if let Some((qp, b)) = best {
+            t.score(qp, &step.z, *b);
         }
-        let qp = form.condensed(input);
-        gap = gap.max(gap_of(&qp, &step.z, b));
-        viol = viol.max(qp.max_violation(&step.z));
     }
-    out.push(stats("osqp", times, iters, fails, gap, viol));
+    out.push(t.finish("osqp"));
     out
 }
 
-/// Runs the benchmark over scenarios × horizons.
+/// What one benchmark run covers.
+#[derive(Clone, Debug)]
+pub struct BenchSettings {
+    /// Algorithm.
+    pub algorithm: Algorithm,
+    /// Horizons.
+    pub horizons: Vec<usize>,
+    /// Only the first K steps of every drive.
+    pub max_steps: Option<usize>,
+    /// Timing repeats per step.
+    pub repeats: usize,
+    /// Tilt-rate bound modes to run: `false` hard, `true` soft.
+    pub soft: Vec<bool>,
+}
+
+/// Runs the benchmark over scenarios × horizons × tilt-rate modes.
 pub fn run(
     tuning: &Tuning,
-    algorithm: Algorithm,
     drives: &[Drive],
-    horizons: &[usize],
-    max_steps: Option<usize>,
+    settings: &BenchSettings,
     mut progress: impl FnMut(&str),
 ) -> Vec<BenchRow> {
     let mut rows = Vec::new();
     for drive in drives {
-        for &n in horizons {
-            progress(&format!("{} N={n}", drive.name));
-            let inputs = sequence(drive, tuning, algorithm, n, max_steps);
-            let solvers = bench_sequence(tuning, algorithm, n, &inputs, false);
-            rows.push(BenchRow {
-                scenario: drive.name.clone(),
-                horizon: n,
-                steps: inputs.len(),
-                solvers,
-            });
+        for &n in &settings.horizons {
+            for &soft in &settings.soft {
+                let mode = if soft { "soft" } else { "hard" };
+                progress(&format!("{} N={n} {mode}", drive.name));
+                let inputs = sequence(
+                    drive,
+                    tuning,
+                    settings.algorithm,
+                    n,
+                    settings.max_steps,
+                    soft,
+                );
+                let solvers = bench_sequence(
+                    tuning,
+                    settings.algorithm,
+                    n,
+                    &inputs,
+                    soft,
+                    settings.repeats,
+                );
+                rows.push(BenchRow {
+                    scenario: drive.name.clone(),
+                    horizon: n,
+                    steps: inputs.len(),
+                    repeats: settings.repeats.max(1),
+                    soft,
+                    solvers,
+                });
+            }
         }
     }
     rows
 }
 
-/// The table `mca bench` prints (Markdown), with the ratios of each peer's median to the
-/// generated solver's.
+/// The table `mca bench` prints (Markdown): per row and solver the times, the ratio of each
+/// peer's median to the hybrid's, accuracy, and for the generated modes their work.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| scenario | N | steps | solver | median µs | p99 µs | max µs | iter. median | failures | worst gap | worst violation | median ratio |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| scenario | N | mode | steps | solver | median µs | p99 µs | max µs | ratio (median) | exact / scored | failures | worst gap | lowest gap | worst violation | shifted / table hits | factorizations median / p99 / max | ADMM it. median / p99 / max | budget out |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for r in rows {
-        let gen = r
+        let base = r
             .solvers
             .iter()
-            .find(|s| s.solver == "generated")
+            .find(|s| s.solver == "hybrid")
             .map_or(f64::NAN, |s| s.median_us);
         for st in &r.solvers {
+            let (hits, fact, admm, budget) = match &st.work {
+                Some(w) => (
+                    format!("{} / {}", w.shifted_hits, w.table_hits),
+                    format!(
+                        "{:.0} / {:.0} / {}",
+                        w.factorizations_median, w.factorizations_p99, w.factorizations_max
+                    ),
+                    format!(
+                        "{:.0} / {:.0} / {}",
+                        w.admm_iterations_median, w.admm_iterations_p99, w.admm_iterations_max
+                    ),
+                    w.budget_exhausted.to_string(),
+                ),
+                None => ("".into(), "".into(), "".into(), "".into()),
+            };
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.0} | {} | {:.1e} | {:.1e} | {:.1}× |\n",
+                "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1}× | {} / {} | {} | {:.1e} | {:.1e} | {:.1e} | {} | {} | {} | {} |\n",
                 r.scenario,
                 r.horizon,
+                if r.soft { "soft" } else { "hard" },
                 r.steps,
                 st.solver,
                 st.median_us,
                 st.p99_us,
                 st.max_us,
-                st.iterations_median,
+                st.median_us / base,
+                st.exact,
+                st.scored,
                 st.failures,
                 st.worst_gap,
+                st.lowest_gap,
                 st.worst_violation,
-                st.median_us / gen
+                hits,
+                fact,
+                admm,
+                budget,
             ));
         }
     }

@@ -90,9 +90,21 @@ struct RunArgs {
     /// split, references held at their present value, running scale unless --scale is given.
     #[arg(long, value_enum, default_value = "known")]
     preview: PreviewArg,
+    /// Solve each step R times from the same state; the least time is the step's (the first
+    /// solve's result is used).
+    #[arg(long, default_value_t = 1)]
+    timing_repeats: usize,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum TiltRateArg {
+    /// The tilt-rate bound as a hard limit.
+    Hard,
+    /// The soft bound (slack weight w_δ), as with the emulator.
+    Soft,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -136,6 +148,12 @@ enum Command {
         /// Also write OUT/bench.json and OUT/bench.md.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Solve each step R times from the same state; the least time is the step's.
+        #[arg(long, default_value_t = 1)]
+        timing_repeats: usize,
+        /// Tilt-rate modes, comma-separated: hard, soft.
+        #[arg(long, value_delimiter = ',', default_value = "hard")]
+        tilt_rate: Vec<TiltRateArg>,
     },
     /// The paper's study and the steps past it as a report: OUT/report.md with PNG figures,
     /// the CSV behind every figure and table, and every run's summary and trace.
@@ -242,6 +260,11 @@ fn config(a: &RunArgs, default_solver: SolverKind) -> Result<(SimConfig, scenari
             )));
         }
     }
+    if a.timing_repeats == 0 {
+        return Err(Error::Usage(
+            "--timing-repeats 0: must be at least 1".into(),
+        ));
+    }
     let drive = scenario::load(&a.scenario, tuning.dt)?;
     let preview = match a.preview {
         PreviewArg::Known => Preview::Known,
@@ -275,6 +298,7 @@ fn config(a: &RunArgs, default_solver: SolverKind) -> Result<(SimConfig, scenari
             SoftArg::Off => Some(false),
         },
         preview,
+        timing_repeats: a.timing_repeats,
     };
     Ok((cfg, drive))
 }
@@ -401,6 +425,8 @@ struct BenchArgs<'a> {
     max_steps: Option<usize>,
     tuning: Option<&'a Path>,
     out: Option<&'a Path>,
+    repeats: usize,
+    tilt_rate: &'a [TiltRateArg],
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<(), Error> {
@@ -420,25 +446,34 @@ fn bench_cmd(a: BenchArgs) -> Result<(), Error> {
     if a.max_steps == Some(0) {
         return Err(Error::Usage("--max-steps 0: must be at least 1".into()));
     }
+    if a.repeats == 0 {
+        return Err(Error::Usage(
+            "--timing-repeats 0: must be at least 1".into(),
+        ));
+    }
     let drives = a
         .scenarios
         .iter()
         .map(|s| scenario::load(s, tuning.dt))
         .collect::<Result<Vec<_>, _>>()?;
     let started = std::time::Instant::now();
-    let rows = mca::bench::run(
-        &tuning,
+    let settings = mca::bench::BenchSettings {
         algorithm,
-        &drives,
-        a.horizons,
-        a.max_steps,
-        |what| {
-            eprintln!(
-                "mca bench: {what} ({:.0} s)",
-                started.elapsed().as_secs_f64()
-            )
-        },
-    );
+        horizons: a.horizons.to_vec(),
+        max_steps: a.max_steps,
+        repeats: a.repeats,
+        soft: a
+            .tilt_rate
+            .iter()
+            .map(|t| *t == TiltRateArg::Soft)
+            .collect(),
+    };
+    let rows = mca::bench::run(&tuning, &drives, &settings, |what| {
+        eprintln!(
+            "mca bench: {what} ({:.0} s)",
+            started.elapsed().as_secs_f64()
+        )
+    });
     let table = mca::bench::table(&rows);
     println!("{table}");
     if let Some(dir) = a.out {
@@ -601,6 +636,8 @@ fn main() -> ExitCode {
             max_steps,
             tuning,
             out,
+            timing_repeats,
+            tilt_rate,
         } => bench_cmd(BenchArgs {
             scenarios: scenario,
             horizons: horizon,
@@ -608,6 +645,8 @@ fn main() -> ExitCode {
             max_steps: *max_steps,
             tuning: tuning.as_deref(),
             out: out.as_deref(),
+            repeats: *timing_repeats,
+            tilt_rate,
         }),
         Command::RecommendScale { scenario, tuning } => recommend_cmd(scenario, tuning.as_deref()),
         Command::Tables {

@@ -77,7 +77,8 @@ pub struct Summary {
     pub iterations_median: f64,
     /// Most iterations in a step.
     pub iterations_max: u32,
-    /// Steps whose explicit warm start was already optimal (0 on the reference path).
+    /// Steps whose explicit table's working set was already optimal (0 on the reference path;
+    /// the table is consulted on cold steps, see the README).
     pub table_hits: usize,
     /// Steps that did not end solved (the fallback command was applied).
     pub solver_failures: usize,
@@ -106,6 +107,78 @@ pub struct Summary {
     /// Actuator use (emulator plant only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub actuator: Option<crate::emulator::ActuatorUse>,
+    /// The step deadline, µs (the tuning's `deadline_us`).
+    pub deadline_us: f64,
+    /// Steps whose solve time exceeded the deadline.
+    pub deadline_misses: usize,
+    /// Solves per step each step's time is the least of.
+    pub timing_repeats: usize,
+    /// The generated solver's work (absent on the reference path).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub generated: Option<GeneratedWork>,
+}
+
+/// What the generated solver did over a run: candidates, factorizations, ADMM, budget.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct GeneratedWork {
+    /// Steps whose shifted working set was optimal as it was.
+    pub shifted_hits: usize,
+    /// Steps on which the explicit table was consulted.
+    pub table_tried: usize,
+    /// Steps whose table working set was optimal as it was.
+    pub table_hits: usize,
+    /// Plan solves (factorizations) per step: median, 99th percentile, maximum.
+    pub factorizations_median: f64,
+    /// 99th percentile of the factorizations per step.
+    pub factorizations_p99: f64,
+    /// Most factorizations in a step.
+    pub factorizations_max: u32,
+    /// ADMM iterations per step: median, 99th percentile, maximum.
+    pub admm_iterations_median: f64,
+    /// 99th percentile of the ADMM iterations per step.
+    pub admm_iterations_p99: f64,
+    /// Most ADMM iterations in a step.
+    pub admm_iterations_max: u32,
+    /// Steps on which the work budget ran out.
+    pub budget_exhausted: usize,
+    /// Steps per path that ended them (`shifted`, `table`, `refined`, `admm_refined`, `admm`,
+    /// `unfinished`, `fault`).
+    pub paths: BTreeMap<String, usize>,
+}
+
+impl GeneratedWork {
+    /// Sums up the stats of a run's steps.
+    pub fn of(stats: &[mca_runtime::StepStats]) -> Self {
+        use mca_runtime::solver::Path;
+        let fact: Vec<f64> = stats.iter().map(|s| s.refine.solves as f64).collect();
+        let admm: Vec<f64> = stats.iter().map(|s| s.admm_iterations as f64).collect();
+        let mut paths = BTreeMap::new();
+        for s in stats {
+            let name = match s.path {
+                Path::Shifted => "shifted",
+                Path::Table => "table",
+                Path::Refined => "refined",
+                Path::AdmmRefined => "admm_refined",
+                Path::Admm => "admm",
+                Path::Unfinished => "unfinished",
+                Path::Fault => "fault",
+            };
+            *paths.entry(name.to_string()).or_insert(0) += 1;
+        }
+        Self {
+            shifted_hits: stats.iter().filter(|s| s.shifted_hit).count(),
+            table_tried: stats.iter().filter(|s| s.table_tried).count(),
+            table_hits: stats.iter().filter(|s| s.table_hit).count(),
+            factorizations_median: quantile(&fact, 0.5),
+            factorizations_p99: quantile(&fact, 0.99),
+            factorizations_max: stats.iter().map(|s| s.refine.solves).max().unwrap_or(0),
+            admm_iterations_median: quantile(&admm, 0.5),
+            admm_iterations_p99: quantile(&admm, 0.99),
+            admm_iterations_max: stats.iter().map(|s| s.admm_iterations).max().unwrap_or(0),
+            budget_exhausted: stats.iter().filter(|s| s.budget_exhausted).count(),
+            paths,
+        }
+    }
 }
 
 /// Root mean square of the values (of errors: their RMSE); 0 for none.
@@ -258,7 +331,10 @@ pub fn summarize(
         solve_time_max_us: times.iter().copied().fold(0.0, f64::max),
         iterations_median: quantile(&iters, 0.5),
         iterations_max: trace.iter().map(|r| r.iterations).max().unwrap_or(0),
-        table_hits: 0,
+        table_hits: trace
+            .iter()
+            .filter(|r| r.stats.is_some_and(|s| s.table_hit))
+            .count(),
         solver_failures: trace.iter().filter(|r| !r.status.is_solved()).count(),
         scale,
         preview: cfg.preview.as_str().into(),
@@ -275,5 +351,15 @@ pub fn summarize(
             .to_degrees(),
         perceived: crate::vestibular::perceived(trace, drive.dt),
         actuator,
+        deadline_us: cfg.tuning.deadline_us(),
+        deadline_misses: times
+            .iter()
+            .filter(|t| **t > cfg.tuning.deadline_us())
+            .count(),
+        timing_repeats: cfg.timing_repeats.max(1),
+        generated: {
+            let stats: Vec<_> = trace.iter().filter_map(|r| r.stats).collect();
+            (!stats.is_empty()).then(|| GeneratedWork::of(&stats))
+        },
     }
 }

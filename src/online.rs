@@ -10,6 +10,7 @@ use mca_runtime::problem::{Problem, WithHorizon};
 use mca_runtime::solver::{References, Settings, Solver, StepStats};
 use mca_runtime::table::Table;
 use mca_runtime::StepStatus;
+use std::time::Instant;
 
 /// One step of the online solver, in the application's terms.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,12 +23,20 @@ pub struct OnlineStep {
     pub iterations: u32,
     /// What the step did.
     pub stats: StepStats,
+    /// Time of the runtime's step alone (references copied in, plan copied out, both
+    /// outside), µs: the least over the repeats.
+    pub solve_time_us: f64,
 }
 
 /// A horizon-erased online solver.
 pub trait OnlineSolver: Send {
     /// Solves one step.
-    fn step(&mut self, input: &StepInput) -> OnlineStep;
+    fn step(&mut self, input: &StepInput) -> OnlineStep {
+        self.step_repeated(input, 1)
+    }
+    /// Solves one step `repeats` times from the same state (DESIGN.md's timing repeats):
+    /// the first solve's result is kept, the least time is the step's.
+    fn step_repeated(&mut self, input: &StepInput, repeats: usize) -> OnlineStep;
     /// The last step's plan (inputs only) in the condensed variable order of [`Formulation`].
     fn plan(&self) -> &[f64];
     /// Forgets the warm start.
@@ -43,7 +52,7 @@ struct FixedHorizon<const N: usize> {
 }
 
 impl<const N: usize> OnlineSolver for FixedHorizon<N> {
-    fn step(&mut self, input: &StepInput) -> OnlineStep {
+    fn step_repeated(&mut self, input: &StepInput, repeats: usize) -> OnlineStep {
         for ax in 0..2 {
             let p = &input.preview[ax];
             let pick = |v: &Vec<f64>, k: usize| v.get(k).or(v.last()).copied().unwrap_or(0.0);
@@ -53,7 +62,19 @@ impl<const N: usize> OnlineSolver for FixedHorizon<N> {
                 self.refs.g[ax][k] = pick(&p.g, k);
             }
         }
+        // Repeats run on copies of the state before the step (copied outside the timed region).
+        let before = (repeats > 1).then(|| Box::new(self.solver.clone()));
+        let started = Instant::now();
         let out = self.solver.step(&input.x0, &self.refs);
+        let mut best = started.elapsed().as_secs_f64() * 1e6;
+        if let Some(before) = before {
+            for _ in 1..repeats {
+                let mut again = before.clone();
+                let started = Instant::now();
+                let _ = again.step(&input.x0, &self.refs);
+                best = best.min(started.elapsed().as_secs_f64() * 1e6);
+            }
+        }
         for (slot, v) in self.plan.iter_mut().zip(
             self.solver
                 .inputs()
@@ -67,6 +88,7 @@ impl<const N: usize> OnlineSolver for FixedHorizon<N> {
             status: out.status,
             iterations: out.stats.refine.solves + out.stats.admm_iterations,
             stats: out.stats,
+            solve_time_us: best,
         }
     }
 

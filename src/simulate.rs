@@ -81,6 +81,9 @@ pub struct SimConfig {
     /// not ([`Preview::None`]: causal split, hold predictor, and the running scale unless
     /// `scale` is given).
     pub preview: Preview,
+    /// Each step solved this many times from the same state; its time is the least
+    /// (DESIGN.md's timing repeats). 1 by default.
+    pub timing_repeats: usize,
 }
 
 impl SimConfig {
@@ -97,6 +100,7 @@ impl SimConfig {
             max_steps: None,
             soft_tilt_rate: None,
             preview: Preview::Known,
+            timing_repeats: 1,
         }
     }
 
@@ -136,6 +140,8 @@ pub struct TraceRow {
     pub status: StepStatus,
     /// Largest tilt-rate slack δ in the step's solution, rad/s.
     pub max_slack: f64,
+    /// What the generated solver did (`None` on the reference path).
+    pub stats: Option<mca_runtime::StepStats>,
 }
 
 /// Result of a run.
@@ -361,13 +367,14 @@ fn run<P: Plant>(
             },
         };
         let solve_time_us;
-        let started = Instant::now();
         let (u, status, iterations, max_slack);
+        let mut stats = None;
+        let repeats = cfg.timing_repeats.max(1);
         if let Some(solver) = online.as_mut() {
             // The runtime limits its own command and falls back by itself.
-            let step = solver.step(&input);
-            let elapsed = started.elapsed();
-            solve_time_us = elapsed.as_secs_f64() * 1e6;
+            let step = solver.step_repeated(&input, repeats);
+            solve_time_us = step.solve_time_us;
+            stats = Some(step.stats);
             u = step.command;
             status = step.status;
             iterations = step.iterations;
@@ -378,8 +385,15 @@ fn run<P: Plant>(
             };
             observer(&form, &input, solver.plan(), solve_time_us, iterations);
         } else {
+            let started = Instant::now();
             let sol = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
-            solve_time_us = started.elapsed().as_secs_f64() * 1e6;
+            let mut best = started.elapsed().as_secs_f64() * 1e6;
+            for _ in 1..repeats {
+                let started = Instant::now();
+                let _ = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
+                best = best.min(started.elapsed().as_secs_f64() * 1e6);
+            }
+            solve_time_us = best;
             u = if sol.status.is_solved() {
                 plan = sol.inputs.clone();
                 plan_age = 0;
@@ -402,6 +416,7 @@ fn run<P: Plant>(
             iterations,
             status,
             max_slack,
+            stats,
         });
         plant.step(u);
     }

@@ -59,12 +59,18 @@ fn a_tuning_change_makes_exactly_the_touched_tables_stale() {
         horizons: vec![10],
         ..Tuning::default()
     };
-    let toml = |t: &Tuning| format!("horizons = {:?}\n[weights]\nw_G = {:?}\n", t.horizons, t.weights.w_g);
+    let toml = |t: &Tuning| {
+        format!(
+            "horizons = {:?}\n[weights]\nw_G = {:?}\n",
+            t.horizons, t.weights.w_g
+        )
+    };
     let old_file = dir.path().join("old.toml");
     std::fs::write(&old_file, toml(&old)).unwrap();
 
     // From nothing: both tables are missing; regeneration writes them, then both are fresh.
-    let prepare = |t: &Tuning| table::prepare(t, dir.path(), dir.path(), &small, 2, &|_| {}).unwrap();
+    let prepare =
+        |t: &Tuning| table::prepare(t, dir.path(), dir.path(), &small, 2, &|_| {}).unwrap();
     let first = prepare(&old);
     assert!(first.iter().all(|(p, _, _)| p.before == Freshness::Missing));
     let check = |file: &Path| {
@@ -77,7 +83,11 @@ fn a_tuning_change_makes_exactly_the_touched_tables_stale() {
             .unwrap()
     };
     let out = check(&old_file);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
 
     // w_G enters frequency splitting only: its table goes stale, the benchmark's does not.
     let new = Tuning {
@@ -95,9 +105,14 @@ fn a_tuning_change_makes_exactly_the_touched_tables_stale() {
     assert!(text.contains("n10_fs.postcard  stale"), "{text}");
     assert!(text.contains("n10_benchmark.postcard  fresh"), "{text}");
 
-    let fs_path = dir.path().join(table::file_name(10, Algorithm::FrequencySplitting));
+    let fs_path = dir
+        .path()
+        .join(table::file_name(10, Algorithm::FrequencySplitting));
     let bm_path = dir.path().join(table::file_name(10, Algorithm::Benchmark));
-    let (fs_old, bm_old) = (std::fs::read(&fs_path).unwrap(), std::fs::read(&bm_path).unwrap());
+    let (fs_old, bm_old) = (
+        std::fs::read(&fs_path).unwrap(),
+        std::fs::read(&bm_path).unwrap(),
+    );
     let bm_time = std::fs::metadata(&bm_path).unwrap().modified().unwrap();
     let second = prepare(&new);
     for (p, data, file) in &second {
@@ -115,7 +130,10 @@ fn a_tuning_change_makes_exactly_the_touched_tables_stale() {
     // Exactly the stale table was rewritten.
     assert_ne!(std::fs::read(&fs_path).unwrap(), fs_old);
     assert_eq!(std::fs::read(&bm_path).unwrap(), bm_old);
-    assert_eq!(std::fs::metadata(&bm_path).unwrap().modified().unwrap(), bm_time);
+    assert_eq!(
+        std::fs::metadata(&bm_path).unwrap().modified().unwrap(),
+        bm_time
+    );
     assert!(check(&new_file).status.success());
     // And the old tuning now finds its table stale.
     assert_eq!(check(&old_file).status.code(), Some(1));

@@ -112,6 +112,7 @@ fn false_rotation_time_follows_the_canal_step_response() {
                 iterations: 0,
                 status: mca_runtime::StepStatus::Solved,
                 max_slack: 0.0,
+                stats: None,
             }
         })
         .collect();
