@@ -146,16 +146,17 @@ impl WithHorizon<f64> for Build {
     }
 }
 
-/// Builds a solver for `problem` (horizon taken from it), if the horizon is one this build
-/// instantiates.
+/// Builds a solver for `problem` (horizon taken from it) and, if given, its explicit table,
+/// if the horizon is one this build instantiates.
 pub fn for_problem(
     problem: Problem<'static, f64>,
+    table: Option<Table<'static, f64>>,
     settings: Settings<f64>,
 ) -> Option<Box<dyn OnlineSolver>> {
     macro_rules! horizons {
         ($($n:literal),*) => {
             match problem.n {
-                $($n => boxed::<$n>(problem, None, settings),)*
+                $($n => boxed::<$n>(problem, table, settings),)*
                 _ => None,
             }
         };

@@ -285,6 +285,11 @@ pub fn simulate_all(runs: &[(Drive, SimConfig)]) -> Vec<Result<SimResult, NotAva
     simulate_all_with(runs, threads, &|| {})
 }
 
+/// Stack of each run's thread, bytes: the generated solver's workspace is built on the stack
+/// before it is boxed (680 kB in f64 at N = 150, moved through a few frames), more than a
+/// spawned thread's default 2 MB holds.
+pub const RUN_THREAD_STACK: usize = 16 << 20;
+
 /// [`simulate_all`] on at most `threads` threads (1 keeps the runs' solve times free of each
 /// other's load), calling `done` after each run.
 pub fn simulate_all_with(
@@ -300,7 +305,7 @@ pub fn simulate_all_with(
     let threads = threads.clamp(1, runs.len().max(1));
     std::thread::scope(|s| {
         for _ in 0..threads {
-            s.spawn(|| loop {
+            let worker = || loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some((drive, cfg)) = runs.get(i) else {
                     break;
@@ -310,7 +315,12 @@ pub fn simulate_all_with(
                     *slot = Some(result);
                 }
                 done();
-            });
+            };
+            // A thread that cannot be spawned leaves its runs to the others (or, if none
+            // starts, every slot empty: "the run did not finish").
+            let _ = std::thread::Builder::new()
+                .stack_size(RUN_THREAD_STACK)
+                .spawn_scoped(s, worker);
         }
     });
     slots

@@ -231,11 +231,18 @@ fn non_finite_input_is_numerical_trouble_with_a_finite_command() {
 
 #[test]
 fn hand_built_solver_runs_the_generated_way() {
-    // The application's run-time path (hand_built) and the generated statics agree.
+    // The application's run-time path (hand_built) and the generated statics agree, step by
+    // step (the same explicit table given to both).
     let t = tuning();
     let form = Formulation::new(&t, Algorithm::FrequencySplitting, 35);
-    let mut a =
-        online::for_problem(online::hand_built(&form).unwrap(), Settings::default()).unwrap();
+    let table = mca::generated::n35_fs::table();
+    assert!(table.is_some(), "n35_fs has a table");
+    let mut a = online::for_problem(
+        online::hand_built(&form).unwrap(),
+        table,
+        Settings::default(),
+    )
+    .unwrap();
     let mut b = online::generated("fs", 35, Settings::default()).unwrap();
     let drive = scenario::builtin("multisine", t.dt).unwrap();
     let refs = split::references(&drive, drive.default_scale, &t.filter);
@@ -247,7 +254,11 @@ fn hand_built_solver_runs_the_generated_way() {
             preview: [refs[0].preview(i, 35), refs[1].preview(i, 35)],
         };
         let (sa, sb) = (a.step(&input), b.step(&input));
-        assert_eq!(sa, sb, "step {i}");
+        assert_eq!(
+            (sa.command, sa.status, sa.stats),
+            (sb.command, sb.status, sb.stats),
+            "step {i}"
+        );
         assert_eq!(a.plan(), b.plan(), "step {i}");
         plant.step(sa.command);
     }

@@ -95,17 +95,27 @@ fn steps<const N: usize>(alg: &str, soft: bool, mode: Mode) -> usize {
 
 #[test]
 fn no_allocation_during_steps() {
-    let before = allocations();
-    let iterations = steps::<25>("fs", false, Mode::Hybrid)
-        + steps::<40>("benchmark", true, Mode::Hybrid)
-        + steps::<40>("fs", false, Mode::Admm);
-    let iterations = iterations + steps::<150>("fs", false, Mode::Hybrid);
-    let after = allocations();
+    // The workspace at N = 150 (f64) is built on the stack before it is boxed: more than a
+    // test thread's 2 MB, less than a main thread's 8 MB, which this thread gets. The counter
+    // is per thread, so the count is this thread's alone.
+    let (iterations, allocated) = std::thread::Builder::new()
+        .stack_size(8 << 20)
+        .spawn(|| {
+            let before = allocations();
+            let iterations = steps::<25>("fs", false, Mode::Hybrid)
+                + steps::<40>("benchmark", true, Mode::Hybrid)
+                + steps::<40>("fs", false, Mode::Admm)
+                + steps::<150>("fs", false, Mode::Hybrid);
+            (iterations, allocations() - before)
+        })
+        .unwrap()
+        .join()
+        .unwrap();
     assert!(
         iterations > 1000,
         "the solver did work: {iterations} solves and iterations"
     );
-    assert_eq!(after - before, 0, "allocations on the step path");
+    assert_eq!(allocated, 0, "allocations on the step path");
 }
 
 #[test]
