@@ -48,6 +48,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     let mut times = vec![];
     let mut joint = 0usize;
     let mut admm_iters = 0usize;
+    let mut work = vec![];
     let mut last_disc = [0usize; 10];
     let mut paths = std::collections::BTreeMap::new();
     for i in 0..drive.len() {
@@ -67,6 +68,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         let step = solver.step(&input.x0, &r);
         times.push(t.elapsed().as_secs_f64() * 1e6);
         solves.push(step.stats.refine.solves);
+        work.push(step.stats.work);
         admm_iters += step.stats.admm_iterations as usize;
         let ws = solver.working_set();
         if let Some(last) = (0..N).rev().find(|&k| ws.disc[k]) {
@@ -107,6 +109,14 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         }
         plant.step(step.command);
     }
+    work.sort();
+    println!(
+        "work units: total {} median {} p99 {} max {}",
+        work.iter().map(|&w| w as u64).sum::<u64>(),
+        work[work.len() / 2],
+        work[(work.len() - 1) * 99 / 100],
+        work[work.len() - 1]
+    );
     println!("paths {paths:?}; admm iterations {admm_iters}; last held disc stage by tenth of the horizon {last_disc:?}");
     solves.sort();
     times.sort_by(f64::total_cmp);

@@ -42,9 +42,11 @@ pub struct RefineCounts {
 
 /// Rounds of the last working sets remembered to notice a cycle.
 const HISTORY: usize = 8;
-/// Primal-dual rounds before the dual steps take over (measured: a primal-dual step that
-/// converges does so within 3 rounds on almost every step of the paper's scenarios).
-const PRIMAL_DUAL_ROUNDS: u32 = 6;
+/// Primal-dual rounds before the dual steps take over, unless they cycle or stall first. The
+/// primal-dual steps change many limits at once and usually converge in a few rounds; after a
+/// large change of the references (a step without preview) they need more, and the dual steps,
+/// one limit per solve, cost far more than the rounds they replace (README: measurements).
+const PRIMAL_DUAL_ROUNDS: u32 = 20;
 /// Rounds of a step kept in the diagnostic log.
 pub const LOG: usize = 32;
 
@@ -114,6 +116,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
 
     /// Forgets the best plan of the previous step.
     pub fn start_step(&mut self) {
+        self.solver.start_step();
         self.best = None;
         self.logged = 0;
     }
@@ -149,7 +152,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         budget: &mut Budget,
         counts: &mut RefineCounts,
     ) -> Result<(usize, Kkt<T>), Outcome> {
-        if !budget.take(plan_solve_units(N, ws.holds_disc())) {
+        let stages = self.solver.stages_to_factor(ws, lin);
+        if !budget.take(plan_solve_units(N, stages, ws.holds_disc())) {
             return Err(Outcome::Budget);
         }
         counts.solves += 1;

@@ -179,11 +179,35 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<
     }
 }
 
+/// The cost-to-go of x_k that stage k hands to stage k − 1, kept so that a backward pass can
+/// resume at stage k − 1 when only the stages before k changed.
+#[derive(Clone, Copy, Debug)]
+struct CostToGo<T, const S: usize> {
+    /// `P` of `W_k(x) = ½xᵀPx + pᵀx`.
+    p: [[T; S]; S],
+    /// `p`.
+    pv: [T; S],
+    /// No constraint-to-go is handed down with it (only then can a pass resume there: the
+    /// carried rows are not kept).
+    unconstrained: bool,
+}
+
+impl<T: Real, const S: usize> Default for CostToGo<T, S> {
+    fn default() -> Self {
+        Self {
+            p: [[T::ZERO; S]; S],
+            pv: [T::ZERO; S],
+            unconstrained: false,
+        }
+    }
+}
+
 /// The solver's workspace for horizon N and a block of S states, M inputs and at most P
 /// equalities per stage; the solution after [`EqualityLq::solve`].
 #[derive(Clone, Debug)]
 pub struct EqualityLq<T, const N: usize, const S: usize, const M: usize, const P: usize> {
     stages: [Stage<T, S, M, P>; N],
+    to_go: [CostToGo<T, S>; N],
     gamma0: Equalities<T, S, P>,
     pivot_nu: [[T; M]; N],
     /// Inputs u_k.
@@ -200,6 +224,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize> De
     fn default() -> Self {
         Self {
             stages: [Stage::default(); N],
+            to_go: [CostToGo::default(); N],
             gamma0: Equalities::default(),
             pivot_nu: [[T::ZERO; M]; N],
             u: [[T::ZERO; M]; N],
@@ -223,14 +248,44 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         chain: &ChainModel<T>,
         r: &[T; M],
         tol: &Tolerances<T>,
+        cost: impl FnMut(usize, &mut [[T; S]; S], &mut [T; S]),
+        equalities: impl FnMut(usize, &mut Equalities<T, S, P>) -> bool,
+    ) -> Result<(), LqError> {
+        self.factor_from(N - 1, chain, r, tol, cost, equalities)
+    }
+
+    /// The stage a backward pass restarts at when stages `top + 1..N` are unchanged since the
+    /// last successful [`Self::factor`]: `top`, or the first stage above it that hands no
+    /// constraint-to-go down.
+    pub fn restart_stage(&self, top: usize) -> usize {
+        let mut k = top.min(N - 1);
+        while k + 1 < N && !self.to_go[k + 1].unconstrained {
+            k += 1;
+        }
+        k
+    }
+
+    /// The backward pass over stages [`Self::restart_stage`]`(top)` down to 0 only, the
+    /// later stages' factors kept from the last successful pass. Valid only when the cost
+    /// and equalities of stages above `top` are those of that pass; bit for bit the full
+    /// pass then.
+    pub fn factor_from(
+        &mut self,
+        top: usize,
+        chain: &ChainModel<T>,
+        r: &[T; M],
+        tol: &Tolerances<T>,
         mut cost: impl FnMut(usize, &mut [[T; S]; S], &mut [T; S]),
         mut equalities: impl FnMut(usize, &mut Equalities<T, S, P>) -> bool,
     ) -> Result<(), LqError> {
-        let mut pm = [[T::ZERO; S]; S];
-        let mut pv = [T::ZERO; S];
+        let top = self.restart_stage(top);
+        let (mut pm, mut pv) = match self.to_go.get(top + 1) {
+            Some(c) => (c.p, c.pv),
+            None => ([[T::ZERO; S]; S], [T::ZERO; S]),
+        };
         let mut carried: Equalities<T, S, P> = Equalities::default();
         let mut own: Equalities<T, S, P> = Equalities::default();
-        for k in (0..N).rev() {
+        for k in (0..=top).rev() {
             cost(k, &mut pm, &mut pv);
             own.clear();
             if !equalities(k, &mut own) {
@@ -401,6 +456,11 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                     d: d[i],
                 });
             }
+            self.to_go[k] = CostToGo {
+                p: pm,
+                pv,
+                unconstrained: carried.is_empty(),
+            };
         }
         self.gamma0 = carried;
         Ok(())
@@ -804,5 +864,71 @@ mod tests {
             },
         );
         assert_eq!(bad, Err(LqError::Inconsistent));
+    }
+
+    /// Factors `cons` from stage `top` down (the rest kept from the last pass) and solves.
+    fn factor_solve(
+        lq: &mut EqualityLq<f64, N, S, M, 6>,
+        top: usize,
+        cons: &[(usize, [f64; S], f64)],
+    ) {
+        let tol = Tolerances::for_precision();
+        lq.factor_from(
+            top,
+            &chain(),
+            &[0.02, 0.05],
+            &tol,
+            |k, qm, qv| {
+                let (q, l) = q_mat(k);
+                for i in 0..S {
+                    for j in 0..S {
+                        qm[i][j] += q[i][j];
+                    }
+                    qv[i] += l[i];
+                }
+            },
+            |k, list| {
+                cons.iter()
+                    .filter(|(s, _, _)| *s == k)
+                    .all(|(_, phi, d)| list.push(Equality { phi: *phi, d: *d }))
+            },
+        )
+        .unwrap();
+        lq.solve(&chain(), &[0.1, -0.2, 0.3, 0.05, 0.01, -0.02], &tol)
+            .unwrap();
+    }
+
+    #[test]
+    fn resumed_backward_pass_equals_the_full_pass_bit_for_bit() {
+        // Stage 5 carries a constraint-to-go down to stage 4 (three rows on one chain).
+        let base = [
+            (3, row(1, [1.0, 0.0, 0.0]), 0.02),
+            (5, row(0, [1.0, 0.0, 0.0]), 0.1),
+            (5, row(0, [0.0, 1.0, 0.0]), 0.0),
+            (5, row(0, [0.0, 0.0, 1.0]), 0.0),
+        ];
+        let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
+        factor_solve(&mut lq, N - 1, &base);
+        // A pass cannot resume below a stage that hands a constraint-to-go down.
+        assert_eq!(lq.restart_stage(4), 5);
+        assert_eq!(lq.restart_stage(2), 2);
+        // A row added at stage 1 and one at stage 4: resumed from there, equal to a fresh
+        // full pass in every value.
+        for (top, extra) in [
+            (1, (1, row(1, [0.0, 1.0, 0.0]), 0.01)),
+            (4, (4, row(1, [0.0, 1.0, 0.0]), 0.01)),
+        ] {
+            let mut changed = base.to_vec();
+            changed.push(extra);
+            let mut resumed = lq.clone();
+            factor_solve(&mut resumed, top, &changed);
+            let mut fresh = EqualityLq::<f64, N, S, M, 6>::default();
+            factor_solve(&mut fresh, N - 1, &changed);
+            assert_eq!(resumed.u, fresh.u, "top {top}");
+            assert_eq!(resumed.x, fresh.x, "top {top}");
+            assert_eq!(resumed.mu, fresh.mu, "top {top}");
+            // And not what the old factors give: the change was seen.
+            assert_ne!(resumed.u, lq.u, "top {top}");
+        }
     }
 }

@@ -128,10 +128,17 @@ impl<T: Real, const N: usize> DiscLinearization<T, N> {
 }
 
 /// The workspace that turns a working set into its plan.
+///
+/// Within a step, a two-axis solve refactors only the stages up to the highest one whose
+/// working set or half-plane changed since the last two-axis solve (a dual active-set step
+/// changes one limit): the later stages' factors and cost-to-go are kept
+/// ([`EqualityLq::factor_from`]).
 #[derive(Clone, Debug)]
 pub struct PlanSolver<T, const N: usize> {
     axis: EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>,
     joint: EqualityLq<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES>,
+    /// The working set and linearisation the two-axis factors hold, if factored this step.
+    joint_factored: Option<(WorkingSet<N>, DiscLinearization<T, N>)>,
     chain: ChainModel<T>,
     tol: Tolerances<T>,
 }
@@ -142,8 +149,36 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         Self {
             axis: EqualityLq::default(),
             joint: EqualityLq::default(),
+            joint_factored: None,
             chain,
             tol,
+        }
+    }
+
+    /// Starts a step: its stage costs are new, so nothing factored before is reused.
+    pub fn start_step(&mut self) {
+        self.joint_factored = None;
+    }
+
+    /// Stages the backward pass of the next [`Self::solve`] of `ws` and `lin` runs over:
+    /// N, or fewer for a two-axis solve that follows one of this step (0: nothing changed).
+    pub fn stages_to_factor(&self, ws: &WorkingSet<N>, lin: &DiscLinearization<T, N>) -> usize {
+        if !ws.holds_disc() {
+            return N;
+        }
+        let Some((done, done_lin)) = &self.joint_factored else {
+            return N;
+        };
+        let same = |k: usize| {
+            ws.side[0][k] == done.side[0][k]
+                && ws.side[1][k] == done.side[1][k]
+                && ws.disc[k] == done.disc[k]
+                && (!ws.disc[k]
+                    || (lin.normal[k] == done_lin.normal[k] && lin.kappa[k] == done_lin.kappa[k]))
+        };
+        match (0..N).rev().find(|&k| !same(k)) {
+            Some(top) => self.joint.restart_stage(top) + 1,
+            None => 0,
         }
     }
 
@@ -222,35 +257,42 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             }
             g
         };
+        let stages = self.stages_to_factor(ws, lin);
+        // Until this pass succeeds the factors hold a mix of two working sets.
+        self.joint_factored = None;
         let lq = &mut self.joint;
-        lq.factor(
-            &self.chain,
-            &r,
-            &self.tol,
-            |k, q, l| {
-                for ax in 0..AXES {
-                    sp.add_stage_cost(ax, k, ws.side[ax][k][OMEGA], NX * ax, q, l);
-                }
-                if ws.disc[k] && lin.kappa[k] > T::ZERO {
-                    let n = lin.normal[k];
-                    let tau = both([-n[1], n[0]]);
-                    let kappa = lin.kappa[k];
-                    for i in 0..JOINT_X {
-                        for j in 0..JOINT_X {
-                            q[i][j] += kappa * tau[i] * tau[j];
+        if stages > 0 {
+            lq.factor_from(
+                stages - 1,
+                &self.chain,
+                &r,
+                &self.tol,
+                |k, q, l| {
+                    for ax in 0..AXES {
+                        sp.add_stage_cost(ax, k, ws.side[ax][k][OMEGA], NX * ax, q, l);
+                    }
+                    if ws.disc[k] && lin.kappa[k] > T::ZERO {
+                        let n = lin.normal[k];
+                        let tau = both([-n[1], n[0]]);
+                        let kappa = lin.kappa[k];
+                        for i in 0..JOINT_X {
+                            for j in 0..JOINT_X {
+                                q[i][j] += kappa * tau[i] * tau[j];
+                            }
                         }
                     }
-                }
-            },
-            |k, list| {
-                (0..AXES).all(|ax| push_rows(sp, &ws.side[ax][k], NX * ax, list))
-                    && (!ws.disc[k]
-                        || list.push(Equality {
-                            phi: both(lin.normal[k]),
-                            d: radius,
-                        }))
-            },
-        )?;
+                },
+                |k, list| {
+                    (0..AXES).all(|ax| push_rows(sp, &ws.side[ax][k], NX * ax, list))
+                        && (!ws.disc[k]
+                            || list.push(Equality {
+                                phi: both(lin.normal[k]),
+                                d: radius,
+                            }))
+                },
+            )?;
+        }
+        self.joint_factored = Some((*ws, *lin));
         let x0: [T; JOINT_X] = core::array::from_fn(|i| sp.x0[i / NX][i % NX]);
         lq.solve(&self.chain, &x0, &self.tol)?;
         for k in 0..N {
