@@ -13,10 +13,10 @@ use crate::preview::{self, Preview};
 use crate::reference_solver;
 use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
-use mca_codegen::tuning::{SoftMode, SolverMode};
+use mca_codegen::tuning::{SoftMode, SolverMode, TableMode};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use mca_runtime::solver::admm::AdmmSettings;
-use mca_runtime::solver::{Mode, Settings};
+use mca_runtime::solver::{Mode, Settings, TableUse};
 use mca_runtime::StepStatus;
 use std::time::Instant;
 
@@ -209,6 +209,11 @@ pub fn online_settings(cfg: &SimConfig) -> Settings<f64> {
             SolverMode::Admm => Mode::Admm,
         },
         rounds: g.rounds,
+        table: match g.table {
+            TableMode::Never => TableUse::Never,
+            TableMode::Cold => TableUse::ColdSteps,
+            TableMode::Always => TableUse::Always,
+        },
         work_budget: g.work_budget(cfg.tuning.deadline_us()),
         soft_tilt_rate: cfg.soft_tilt_rate(),
         admm: AdmmSettings {

@@ -350,6 +350,19 @@ pub enum SolverMode {
     Admm,
 }
 
+/// When the hybrid consults the explicit table (the runtime's `mca_runtime::TableUse`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum TableMode {
+    /// Never (the runtime's default: measured to cost more solves than it saves, README).
+    #[default]
+    Never,
+    /// On cold steps: the first, after a reset or a fault.
+    Cold,
+    /// On cold steps and on warm ones whose shifted working set is not optimal.
+    Always,
+}
+
 /// Settings of the generated (online) solver. The defaults are the runtime's
 /// (`mca_runtime::Settings::default()` and its ADMM settings), read from there.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -359,6 +372,8 @@ pub struct GeneratedSolver {
     pub mode: SolverMode,
     /// Plan solves of one exact refinement at most (primal-dual, then dual steps). Default 40.
     pub rounds: u32,
+    /// When the explicit table is consulted: `never`, `cold` or `always`. Default `never`.
+    pub table: TableMode,
     /// ADMM's primal tolerance: how far a predicted quantity may lie outside its limit, in
     /// the quantity's unit (rad/s, rad, m/s, m/s², m). Default 5e-6.
     pub eps_prim: f64,
@@ -389,6 +404,11 @@ impl Default for GeneratedSolver {
         Self {
             mode: SolverMode::Hybrid,
             rounds: s.rounds,
+            table: match s.table {
+                mca_runtime::TableUse::Never => TableMode::Never,
+                mca_runtime::TableUse::ColdSteps => TableMode::Cold,
+                mca_runtime::TableUse::Always => TableMode::Always,
+            },
             eps_prim: s.admm.eps_prim,
             eps_dual_abs: s.admm.eps_dual_abs,
             eps_dual_rel: s.admm.eps_dual_rel,

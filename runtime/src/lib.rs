@@ -28,5 +28,5 @@ pub mod table;
 pub use model::{Chain, ChainState, GRAVITY};
 pub use problem::Problem;
 pub use real::Real;
-pub use solver::{Mode, References, Settings, Solver, StepOutput, StepStats};
+pub use solver::{Mode, References, Settings, Solver, StepOutput, StepStats, TableUse};
 pub use status::StepStatus;

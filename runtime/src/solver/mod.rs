@@ -4,8 +4,8 @@
 //!
 //! 1. **candidates** for the optimal working set: the previous step's, shifted by one stage
 //!    (the empty set on a cold step), and the explicit table's ([`crate::table`]) when that
-//!    one is not optimal (on cold steps; on warm ones too with
-//!    [`Settings::table_on_warm_steps`]); the refinement goes on from the nearer of the two;
+//!    one is not optimal and [`Settings::table`] says so; the refinement goes on from the
+//!    nearer of the two;
 //! 2. **the exact plan** of a candidate ([`plan`]: an equality-constrained LQ problem solved by
 //!    a Riccati recursion with stage-wise elimination, [`equality_lq`]), accepted only on the
 //!    complete KKT check ([`kkt`]);
@@ -86,6 +86,30 @@ impl Mode {
     }
 }
 
+/// When the hybrid consults the explicit table for a candidate.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TableUse {
+    /// Never. The default: on the paper's scenarios and the held-out drives the table's
+    /// candidate costs more solves than it saves, on cold steps as on warm ones (README).
+    #[default]
+    Never,
+    /// On cold steps (no previous plan: the first step, after a reset or a fault).
+    ColdSteps,
+    /// On cold steps and on warm ones whose shifted working set is not optimal.
+    Always,
+}
+
+impl TableUse {
+    /// A short lower-case name.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            TableUse::Never => "never",
+            TableUse::ColdSteps => "cold",
+            TableUse::Always => "always",
+        }
+    }
+}
+
 /// Settings of the step, with documented defaults ([`Settings::default`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings<T> {
@@ -107,10 +131,8 @@ pub struct Settings<T> {
     /// convergence): in the hybrid's fallback and in [`Mode::Admm`]. Default true; with false
     /// and [`Mode::Admm`], ADMM alone.
     pub refine_admm: bool,
-    /// Consult the explicit table also on warm steps (when the shifted set is not optimal),
-    /// not only on cold ones (no previous plan: the first step, after a reset or a fault).
-    /// Default false: on the paper's scenarios it adds solves on warm steps (README).
-    pub table_on_warm_steps: bool,
+    /// When the explicit table (if given) is consulted. Default [`TableUse::Never`].
+    pub table: TableUse,
 }
 
 impl<T: Real> Default for Settings<T> {
@@ -124,7 +146,7 @@ impl<T: Real> Default for Settings<T> {
             soft_tilt_rate: false,
             admm: AdmmSettings::default(),
             refine_admm: true,
-            table_on_warm_steps: false,
+            table: TableUse::Never,
         }
     }
 }
@@ -400,10 +422,11 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         }
         // The table's set, where it differs from the shifted one: tried once, and refined
         // further if its first working-set step is smaller than the shifted set's.
-        if let Some(table) = self
-            .table
-            .filter(|_| cold || self.settings.table_on_warm_steps)
-        {
+        if let Some(table) = self.table.filter(|_| match self.settings.table {
+            TableUse::Never => false,
+            TableUse::ColdSteps => cold,
+            TableUse::Always => true,
+        }) {
             let shifted_step = ws.distance(&shifted);
             let (mut tws, mut tlin) = (WorkingSet::empty(), lin);
             if table.candidate(sp, &mut tws, &mut tlin, self.refinement.last()) && tws != shifted {
