@@ -212,6 +212,7 @@ fn main() {
     match n {
         25 => run::<25>(name, alg, every, soft),
         40 => run::<40>(name, alg, every, soft),
+        100 => run::<100>(name, alg, every, soft),
         150 => run::<150>(name, alg, every, soft),
         _ => panic!("N"),
     }

@@ -1,9 +1,10 @@
 //! Closed loop on the model plant: every scenario and algorithm at N = 40 over the full drive
-//! (reference path, and the generated solver within 1 % of its RMSE), and every horizon of the
-//! paper's study (25 to 150) over the step.
+//! (frequency splitting on the reference path, and the generated solver within 1 % of its
+//! RMSE; the benchmark on the generated solver, whose every step tests/generated.rs checks
+//! against Clarabel), and every horizon of the paper's study (25 to 150) over the step.
 
 use mca::scenario;
-use mca::simulate::{simulate, SimConfig};
+use mca::simulate::{simulate, SimConfig, SolverKind};
 use mca_codegen::Algorithm;
 
 fn config(algorithm: Algorithm, horizon: usize, steps: Option<usize>) -> SimConfig {
@@ -11,6 +12,23 @@ fn config(algorithm: Algorithm, horizon: usize, steps: Option<usize>) -> SimConf
         max_steps: steps,
         ..SimConfig::reference(algorithm, horizon)
     }
+}
+
+/// The benchmark algorithm's loop on the generated solver over the full drive: every limit
+/// held, every step solved; its total RMSE.
+fn check_generated(name: &str, algorithm: Algorithm) -> f64 {
+    let drive = scenario::builtin(name, 0.01).unwrap();
+    let cfg = SimConfig {
+        solver: SolverKind::Generated,
+        ..config(algorithm, 40, None)
+    };
+    let s = simulate(&drive, &cfg).unwrap().summary;
+    let what = format!("{name} {} generated", algorithm.as_str());
+    assert_eq!(s.steps, drive.len(), "{what}");
+    assert_eq!(s.solver_failures, 0, "{what}: {:?}", s.status_counts);
+    assert_eq!(s.constraint_violations, 0, "{what}: {:?}", s.margins);
+    assert!(s.rmse_total.is_finite() && s.rmse_total > 0.0, "{what}");
+    s.rmse_total
 }
 
 fn check(name: &str, algorithm: Algorithm, horizon: usize, steps: Option<usize>) -> f64 {
@@ -81,7 +99,7 @@ fn check(name: &str, algorithm: Algorithm, horizon: usize, steps: Option<usize>)
 #[test]
 fn step_both_algorithms_full_drive() {
     let fs = check("step", Algorithm::FrequencySplitting, 40, None);
-    let bm = check("step", Algorithm::Benchmark, 40, None);
+    let bm = check_generated("step", Algorithm::Benchmark);
     // The paper's headline on the step: frequency splitting tracks better.
     assert!(fs < bm, "fs {fs} vs benchmark {bm}");
 }
@@ -89,14 +107,15 @@ fn step_both_algorithms_full_drive() {
 #[test]
 fn multisine_both_algorithms_full_drive() {
     let fs = check("multisine", Algorithm::FrequencySplitting, 40, None);
-    let bm = check("multisine", Algorithm::Benchmark, 40, None);
+    let bm = check_generated("multisine", Algorithm::Benchmark);
     assert!(fs < bm, "fs {fs} vs benchmark {bm}");
 }
 
 #[test]
 fn slalom_both_algorithms_full_drive() {
-    check("slalom", Algorithm::FrequencySplitting, 40, None);
-    check("slalom", Algorithm::Benchmark, 40, None);
+    let fs = check("slalom", Algorithm::FrequencySplitting, 40, None);
+    let bm = check_generated("slalom", Algorithm::Benchmark);
+    assert!(fs < bm, "fs {fs} vs benchmark {bm}");
 }
 
 #[test]
@@ -118,6 +137,7 @@ fn parallel_runs_equal_sequential_runs_in_order() {
     .map(|&(name, algorithm)| {
         let cfg = SimConfig {
             max_steps: Some(700),
+            solver: SolverKind::Generated,
             ..SimConfig::reference(algorithm, 30)
         };
         (scenario::builtin(name, 0.01).unwrap(), cfg)

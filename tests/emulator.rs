@@ -4,7 +4,7 @@
 use mca::hexapod::{Geometry, Hexapod, Pose};
 use mca::reference_solver::solve_qp;
 use mca::scenario;
-use mca::simulate::{simulate, PlantKind, SimConfig};
+use mca::simulate::{simulate, PlantKind, SimConfig, SolverKind};
 use mca_codegen::{Algorithm, AxisPreview, Formulation, StepInput, Tuning};
 use proptest::prelude::*;
 
@@ -53,10 +53,16 @@ fn workspace_of_the_mpc_fits_the_stroke() {
 #[test]
 fn emulator_closed_loop_respects_the_actuators_and_never_fails() {
     let drive = scenario::builtin("step", 0.01).unwrap();
-    for algorithm in [Algorithm::FrequencySplitting, Algorithm::Benchmark] {
+    // Frequency splitting on the generated solver (the product's path), the benchmark on
+    // the reference path (Clarabel, with its relaxed retry).
+    for (algorithm, solver) in [
+        (Algorithm::FrequencySplitting, SolverKind::Generated),
+        (Algorithm::Benchmark, SolverKind::Reference),
+    ] {
         let cfg = SimConfig {
             plant: PlantKind::Emulator,
             max_steps: Some(1600),
+            solver,
             ..SimConfig::reference(algorithm, 40)
         };
         assert!(cfg.soft_tilt_rate(), "soft by default on the emulator");
