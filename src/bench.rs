@@ -364,19 +364,12 @@ impl OsqpRunner {
         let time_us = started.elapsed().as_secs_f64() * 1e6;
         let solved = matches!(status, osqp::Status::Solved(_));
         // Scored on what OSQP returned: its iterate also when it stopped short.
-        let x = match &status {
+        let (x, y) = match &status {
             osqp::Status::Solved(s)
             | osqp::Status::SolvedInaccurate(s)
             | osqp::Status::MaxIterationsReached(s)
-            | osqp::Status::TimeLimitReached(s) => s.x().to_vec(),
-            _ => Vec::new(),
-        };
-        let y = match &status {
-            osqp::Status::Solved(s)
-            | osqp::Status::SolvedInaccurate(s)
-            | osqp::Status::MaxIterationsReached(s)
-            | osqp::Status::TimeLimitReached(s) => s.y().to_vec(),
-            _ => Vec::new(),
+            | osqp::Status::TimeLimitReached(s) => (s.x().to_vec(), s.y().to_vec()),
+            _ => (Vec::new(), Vec::new()),
         };
         self.last = Some((x.clone(), y));
         let (ni, ns) = (self.form.n_inputs(), self.form.n_slack());

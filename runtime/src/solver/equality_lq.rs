@@ -708,28 +708,7 @@ mod tests {
         let r = [0.02, 0.05];
         let x0 = [0.1, -0.2, 0.3, 0.05, 0.01, -0.02];
         let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
-        let tol = Tolerances::for_precision();
-        lq.factor(
-            &c,
-            &r,
-            &tol,
-            |k, qm, qv| {
-                let (q, l) = q_mat(k);
-                for i in 0..S {
-                    for j in 0..S {
-                        qm[i][j] += q[i][j];
-                    }
-                    qv[i] += l[i];
-                }
-            },
-            |k, list| {
-                cons.iter()
-                    .filter(|(s, _, _)| *s == k)
-                    .all(|(_, phi, d)| list.push(Equality { phi: *phi, d: *d }))
-            },
-        )
-        .unwrap();
-        lq.solve(&c, &x0, &tol).unwrap();
+        factor_solve(&mut lq, N - 1, cons);
 
         // The dense KKT system over U = (u_0, …, u_{N−1}).
         let nu = M * N;
