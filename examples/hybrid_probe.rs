@@ -1,6 +1,9 @@
 //! Experiment: the hybrid step along a closed loop, against Clarabel on every `EVERY`-th step.
 //!
 //! `cargo run --release --example hybrid_probe -- SCENARIO N ALG [EVERY] [soft]`
+//!
+//! Environment: `SCALE`, `BUDGET`, `MODE` (admm | admm_only), `TOL_P`/`TOL_D`/`TOL_S` (KKT
+//! tolerances), `SHOW=n` (print the rounds of some steps that took n solves or more).
 use mca::plant::{ModelPlant, Plant};
 use mca::{reference_solver, scenario, split};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
@@ -50,6 +53,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     let mut admm_iters = 0usize;
     let mut work = vec![];
     let mut last_disc = [0usize; 10];
+    let mut disc_count = std::collections::BTreeMap::new();
     let mut paths = std::collections::BTreeMap::new();
     for i in 0..drive.len() {
         let out = plant.output();
@@ -71,6 +75,8 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         work.push(step.stats.work);
         admm_iters += step.stats.admm_iterations as usize;
         let ws = solver.working_set();
+        let held = ws.disc.iter().filter(|d| **d).count();
+        *disc_count.entry(held).or_insert(0usize) += 1;
         if let Some(last) = (0..N).rev().find(|&k| ws.disc[k]) {
             last_disc[last * 10 / N] += 1;
         }
@@ -79,9 +85,13 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
             .or_insert(0usize) += 1;
         joint += step.stats.refine.joint_solves as usize;
         hits += step.stats.shifted_hit as usize;
-        if !step.status.is_solved() {
-            fails += 1;
-            if fails < 10 {
+        let show: u32 = std::env::var("SHOW")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(u32::MAX);
+        if !step.status.is_solved() || step.stats.refine.solves >= show {
+            fails += !step.status.is_solved() as usize;
+            if fails < 10 && (step.stats.refine.solves < show || i % 7 == 0) {
                 println!("step {i}: {:?} {:?}", step.status, step.stats);
                 for r in solver.rounds() {
                     println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
@@ -117,6 +127,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         work[(work.len() - 1) * 99 / 100],
         work[work.len() - 1]
     );
+    println!("disc stages held at the optimum: {disc_count:?}");
     println!("paths {paths:?}; admm iterations {admm_iters}; last held disc stage by tenth of the horizon {last_disc:?}");
     solves.sort();
     times.sort_by(f64::total_cmp);

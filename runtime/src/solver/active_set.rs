@@ -153,7 +153,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         counts: &mut RefineCounts,
     ) -> Result<(usize, Kkt<T>), Outcome> {
         let stages = self.solver.stages_to_factor(ws, lin);
-        if !budget.take(plan_solve_units(N, stages, ws.holds_disc())) {
+        if !budget.take(plan_solve_units(N, stages.axis_stages, stages.joint_stages)) {
             return Err(Outcome::Budget);
         }
         counts.solves += 1;
@@ -446,9 +446,16 @@ fn take_new_half_planes<T: Real, const N: usize>(
     }
 }
 
+/// A held half-plane is turned only if its normal moves by more than this fraction of the
+/// stationarity tolerance. A smaller turn moves the KKT residuals by under 1 % of their
+/// tolerances (stationarity by the turn, the circle by its square), so keeping the old one
+/// loses nothing and lets the next solve keep the factors of the stages above it.
+const KEEP_HALF_PLANE: f64 = 1e-2;
+
 /// Turns the half-planes of the held disc stages to the plan's braking points (and their
-/// curvature weights to the new multipliers); true if a normal moved by more than the
-/// stationarity tolerance (then another round is worth it).
+/// curvature weights to the new multipliers), except where the turn is below
+/// [`KEEP_HALF_PLANE`]; true if a normal moved by more than the stationarity tolerance (then
+/// another round is worth it).
 fn turn<T: Real, const N: usize>(
     ws: &WorkingSet<N>,
     lin: &mut DiscLinearization<T, N>,
@@ -456,15 +463,21 @@ fn turn<T: Real, const N: usize>(
     tol: &KktTolerances<T>,
 ) -> bool {
     let mut moved = false;
+    let keep = tol.stationarity * T::of(KEEP_HALF_PLANE);
     for k in 0..N {
         if !ws.disc[k] {
             continue;
         }
-        let old = lin.normal[k];
+        let kept = (lin.normal[k], lin.kappa[k]);
         if lin.take_at(k, plan.braking_point(k), plan.nu[k]) {
             let n = lin.normal[k];
-            let (d0, d1) = (n[0] - old[0], n[1] - old[1]);
-            moved |= (d0 * d0 + d1 * d1).sqrt() > tol.stationarity;
+            let (d0, d1) = (n[0] - kept.0[0], n[1] - kept.0[1]);
+            let turned_by = (d0 * d0 + d1 * d1).sqrt();
+            if turned_by <= keep {
+                // Bit for bit the old half-plane, so that the factors above it are kept.
+                (lin.normal[k], lin.kappa[k]) = kept;
+            }
+            moved |= turned_by > tol.stationarity;
         }
     }
     moved

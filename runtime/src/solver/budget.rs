@@ -6,13 +6,12 @@
 //! has, with a status saying so. The application derives the limit from the deadline of the
 //! tuning file and the target's measured speed in these units.
 
-/// Units of one plan solve over the horizon whose backward pass runs over `stages` stages:
-/// two one-axis factorizations, or one of both axes (12 states: (12/6)³ = 8 times a one-axis
-/// stage), plus the forward sweep and the KKT check over all `n` stages (about a third of a
-/// stage each).
-pub const fn plan_solve_units(n: usize, stages: usize, joint: bool) -> u32 {
-    let per_stage = if joint { 8 } else { 2 };
-    (stages as u32) * per_stage + (n as u32)
+/// Units of one plan solve whose backward passes run over `axis_stages` one-axis stages
+/// and `joint_stages` stages of both axes (12 states: (12/6)³ = 8 times a one-axis stage),
+/// plus the forward sweeps and the KKT check over all `n` stages (about a third of a stage
+/// each).
+pub const fn plan_solve_units(n: usize, axis_stages: usize, joint_stages: usize) -> u32 {
+    (axis_stages as u32) + 8 * (joint_stages as u32) + (n as u32)
 }
 
 /// Units of one ADMM iteration (both axes: the two sweeps with the offline factors and the

@@ -127,15 +127,28 @@ impl<T: Real, const N: usize> DiscLinearization<T, N> {
     }
 }
 
+/// The stages one plan solve factors, per kind of backward pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Refactor {
+    /// Stages of one-axis passes (both axes summed; an axis whose working set did not change
+    /// since its last pass of this step runs none).
+    pub axis_stages: usize,
+    /// Stages of the two-axis pass (the disc held).
+    pub joint_stages: usize,
+}
+
 /// The workspace that turns a working set into its plan.
 ///
-/// Within a step, a two-axis solve refactors only the stages up to the highest one whose
-/// working set or half-plane changed since the last two-axis solve (a dual active-set step
-/// changes one limit): the later stages' factors and cost-to-go are kept
+/// Within a step, a solve refactors only the stages up to the highest one whose working set
+/// (or half-plane) changed since the last solve of the same kind: per axis when the disc is
+/// free, for both axes together when it is held (a working-set step often changes one limit
+/// of one axis). The later stages' factors and cost-to-go are kept
 /// ([`EqualityLq::factor_from`]).
 #[derive(Clone, Debug)]
 pub struct PlanSolver<T, const N: usize> {
-    axis: EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>,
+    axes: [EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>; AXES],
+    /// The rows' sides each axis's factors hold, if factored this step.
+    axis_factored: [Option<[[i8; ROWS]; N]>; AXES],
     joint: EqualityLq<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES>,
     /// The working set and linearisation the two-axis factors hold, if factored this step.
     joint_factored: Option<(WorkingSet<N>, DiscLinearization<T, N>)>,
@@ -147,7 +160,8 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
     /// A workspace for the chain model `chain` (the problem's A and B).
     pub fn new(chain: ChainModel<T>, tol: Tolerances<T>) -> Self {
         Self {
-            axis: EqualityLq::default(),
+            axes: [EqualityLq::default(), EqualityLq::default()],
+            axis_factored: [None; AXES],
             joint: EqualityLq::default(),
             joint_factored: None,
             chain,
@@ -157,15 +171,39 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
 
     /// Starts a step: its stage costs are new, so nothing factored before is reused.
     pub fn start_step(&mut self) {
+        self.axis_factored = [None; AXES];
         self.joint_factored = None;
     }
 
-    /// Stages the backward pass of the next [`Self::solve`] of `ws` and `lin` runs over:
-    /// N, or fewer for a two-axis solve that follows one of this step (0: nothing changed).
-    pub fn stages_to_factor(&self, ws: &WorkingSet<N>, lin: &DiscLinearization<T, N>) -> usize {
-        if !ws.holds_disc() {
-            return N;
+    /// The stages the backward passes of the next [`Self::solve`] of `ws` and `lin` run
+    /// over: N per pass, or fewer after a solve of the same kind this step.
+    pub fn stages_to_factor(&self, ws: &WorkingSet<N>, lin: &DiscLinearization<T, N>) -> Refactor {
+        if ws.holds_disc() {
+            Refactor {
+                axis_stages: 0,
+                joint_stages: self.joint_stages(ws, lin),
+            }
+        } else {
+            Refactor {
+                axis_stages: (0..AXES).map(|ax| self.axis_stages(ws, ax)).sum(),
+                joint_stages: 0,
+            }
         }
+    }
+
+    /// Stages the next one-axis pass of axis `ax` runs over.
+    fn axis_stages(&self, ws: &WorkingSet<N>, ax: usize) -> usize {
+        let Some(done) = &self.axis_factored[ax] else {
+            return N;
+        };
+        match (0..N).rev().find(|&k| ws.side[ax][k] != done[k]) {
+            Some(top) => self.axes[ax].restart_stage(top) + 1,
+            None => 0,
+        }
+    }
+
+    /// Stages the next two-axis pass runs over.
+    fn joint_stages(&self, ws: &WorkingSet<N>, lin: &DiscLinearization<T, N>) -> usize {
         let Some((done, done_lin)) = &self.joint_factored else {
             return N;
         };
@@ -210,15 +248,24 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
     ) -> Result<(), LqError> {
         let side = &ws.side[ax];
         let r = sp.p.input_weight;
-        let lq = &mut self.axis;
-        lq.factor(
-            &self.chain,
-            &r,
-            &self.tol,
-            |k, q, l| sp.add_stage_cost(ax, k, side[k][OMEGA], 0, q, l),
-            |k, list| push_rows(sp, &side[k], 0, list),
-        )?;
-        lq.solve(&self.chain, &sp.x0[ax], &self.tol)?;
+        let stages = self.axis_stages(ws, ax);
+        let lq = &mut self.axes[ax];
+        if stages > 0 {
+            // Until this pass and its forward sweep succeed, the factors hold a mix of two
+            // working sets.
+            self.axis_factored[ax] = None;
+            lq.factor_from(
+                stages - 1,
+                &self.chain,
+                &r,
+                &self.tol,
+                |k, q, l| sp.add_stage_cost(ax, k, side[k][OMEGA], 0, q, l),
+                |k, list| push_rows(sp, &side[k], 0, list),
+            )?;
+            lq.solve(&self.chain, &sp.x0[ax], &self.tol)?;
+            self.axis_factored[ax] = Some(*side);
+        }
+        // Else the factors and the forward sweep are this working set's already.
         for k in 0..N {
             plan.u[ax][k] = lq.u[k];
             plan.x[ax][k] = lq.x[k];
@@ -257,7 +304,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             }
             g
         };
-        let stages = self.stages_to_factor(ws, lin);
+        let stages = self.joint_stages(ws, lin);
         // Until this pass succeeds the factors hold a mix of two working sets.
         self.joint_factored = None;
         let lq = &mut self.joint;
