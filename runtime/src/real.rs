@@ -81,6 +81,10 @@ impl Real for f64 {
     fn sqrt(self) -> Self {
         libm::sqrt(self)
     }
+    fn abs(self) -> Self {
+        // Clearing the sign bit: one instruction, where the compare of the default may branch.
+        f64::from_bits(self.to_bits() & !(1 << 63))
+    }
     fn is_finite(self) -> bool {
         f64::is_finite(self)
     }
@@ -97,6 +101,9 @@ impl Real for f32 {
     }
     fn sqrt(self) -> Self {
         libm::sqrtf(self)
+    }
+    fn abs(self) -> Self {
+        f32::from_bits(self.to_bits() & !(1 << 31))
     }
     fn is_finite(self) -> bool {
         f32::is_finite(self)

@@ -62,18 +62,27 @@ impl<T: Real> ChainModel<T> {
     /// `φ B`: how each input moves the functional.
     #[inline]
     pub fn phi_b<const S: usize, const M: usize>(&self, phi: &[T; S]) -> [T; M] {
+        // Plain loops rather than `array::from_fn` in these kernels: the optimiser does not
+        // always inline its closure calls.
         let b = &self.b;
-        core::array::from_fn(|m| b[0] * phi[3 * m] + b[1] * phi[3 * m + 1] + b[2] * phi[3 * m + 2])
+        let mut out = [T::ZERO; M];
+        for (m, o) in out.iter_mut().enumerate() {
+            *o = b[0] * phi[3 * m] + b[1] * phi[3 * m + 1] + b[2] * phi[3 * m + 2];
+        }
+        out
     }
 
     /// `Aᵀ P A` for a symmetric `P` (both triangles written).
     pub fn at_p_a<const S: usize>(&self, p: &[[T; S]; S]) -> [[T; S]; S] {
         // Rows of P A are the rows of P mapped by φ ↦ φ A; then Aᵀ(PA) = ((PA)ᵀ A)ᵀ, and
         // (PA)ᵀ A's rows are the columns of PA mapped the same way.
-        let pa: [[T; S]; S] = core::array::from_fn(|i| self.phi_a(&p[i]));
+        let pa = self.p_a(p);
         let mut out = [[T::ZERO; S]; S];
         for j in 0..S {
-            let col: [T; S] = core::array::from_fn(|i| pa[i][j]);
+            let mut col = [T::ZERO; S];
+            for (i, c) in col.iter_mut().enumerate() {
+                *c = pa[i][j];
+            }
             let mapped = self.phi_a(&col);
             for i in 0..S {
                 out[i][j] = mapped[i];
@@ -84,7 +93,11 @@ impl<T: Real> ChainModel<T> {
 
     /// `P B` (S×M) for a symmetric `P`.
     pub fn p_b<const S: usize, const M: usize>(&self, p: &[[T; S]; S]) -> [[T; M]; S] {
-        core::array::from_fn(|i| self.phi_b(&p[i]))
+        let mut out = [[T::ZERO; M]; S];
+        for (o, row) in out.iter_mut().zip(p) {
+            *o = self.phi_b(row);
+        }
+        out
     }
 }
 
@@ -92,14 +105,17 @@ impl<T: Real> ChainModel<T> {
     /// `P A` for any `P` (rows of P mapped by φ ↦ φA).
     #[inline]
     pub fn p_a<const S: usize>(&self, p: &[[T; S]; S]) -> [[T; S]; S] {
-        core::array::from_fn(|i| self.phi_a(&p[i]))
+        let mut out = [[T::ZERO; S]; S];
+        for (o, row) in out.iter_mut().zip(p) {
+            *o = self.phi_a(row);
+        }
+        out
     }
 
-    /// The upper triangle (j ≥ i) of `Aᵀ X`; the lower one is left zero.
+    /// The upper triangle (j ≥ i) of `Aᵀ X` into `out`; its lower triangle is left as it was.
     #[inline]
-    pub fn at_x_upper<const S: usize>(&self, x: &[[T; S]; S]) -> [[T; S]; S] {
+    pub fn at_x_upper_into<const S: usize>(&self, x: &[[T; S]; S], out: &mut [[T; S]; S]) {
         let a = &self.a;
-        let mut out = [[T::ZERO; S]; S];
         for c in 0..S / 3 {
             let o = 3 * c;
             for j in o..S {
@@ -112,7 +128,6 @@ impl<T: Real> ChainModel<T> {
                 out[o + 2][j] = a[0][2] * x[o][j] + a[1][2] * x[o + 1][j] + a[2][2] * x[o + 2][j];
             }
         }
-        out
     }
 }
 

@@ -315,7 +315,10 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             let mut h = [[T::ZERO; M]; M];
             let mut g = [[T::ZERO; S]; M];
             for m in 0..M {
-                let col: [T; S] = core::array::from_fn(|i| pb[i][m]);
+                let mut col = [T::ZERO; S];
+                for (c, row) in col.iter_mut().zip(&pb) {
+                    *c = row[m];
+                }
                 h[m] = chain.phi_b(&col);
                 h[m][m] += r[m];
                 g[m] = chain.phi_a(&col);
@@ -419,8 +422,11 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             st.gain = gain;
 
             // The cost-to-go of x_k: P' = AᵀPA − WᵀW + YᵀY (upper triangle, then mirrored),
-            // p' = Aᵀp + Gᵀκ + Fᵀn_ν.
-            let mut next = chain.at_x_upper(&chain.p_a(&pm));
+            // p' = Aᵀp + Gᵀκ + Fᵀn_ν; written where it is kept, then read back as the next
+            // stage's.
+            let to_go = &mut self.to_go[k];
+            chain.at_x_upper_into(&chain.p_a(&pm), &mut to_go.p);
+            let next = &mut to_go.p;
             for a in 0..S {
                 for b in a..S {
                     let mut v = next[a][b];
@@ -443,9 +449,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                     pnext[a] += f[i][a] * st.nu_ff[i];
                 }
             }
-            pm = next;
-            pv = pnext;
-            if !pv.iter().all(|v| v.is_finite()) {
+            if !pnext.iter().all(|v| v.is_finite()) {
                 return Err(LqError::NonFinite);
             }
             // The remainders, as constraints on x_k.
@@ -456,11 +460,10 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                     d: d[i],
                 });
             }
-            self.to_go[k] = CostToGo {
-                p: pm,
-                pv,
-                unconstrained: carried.is_empty(),
-            };
+            to_go.pv = pnext;
+            to_go.unconstrained = carried.is_empty();
+            pm = to_go.p;
+            pv = pnext;
         }
         self.gamma0 = carried;
         Ok(())
@@ -485,7 +488,10 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         let mut x = *x0;
         for k in 0..N {
             let st = &self.stages[k];
-            let u: [T; M] = core::array::from_fn(|m| dot(&st.gain[m], &x) + st.ff[m]);
+            let mut u = [T::ZERO; M];
+            for (m, um) in u.iter_mut().enumerate() {
+                *um = dot(&st.gain[m], &x) + st.ff[m];
+            }
             for i in 0..st.pivots {
                 self.pivot_nu[k][i] = dot(&st.nu_gain[i], &x) + st.nu_ff[i];
             }

@@ -322,9 +322,11 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
                         let n = lin.normal[k];
                         let tau = both([-n[1], n[0]]);
                         let kappa = lin.kappa[k];
-                        for i in 0..JOINT_X {
-                            for j in 0..JOINT_X {
-                                q[i][j] += kappa * tau[i] * tau[j];
+                        // τ is nonzero on the translational chains only.
+                        for i in (0..JOINT_X).filter(|&i| tau[i] != T::ZERO) {
+                            let kt = kappa * tau[i];
+                            for j in (0..JOINT_X).filter(|&j| tau[j] != T::ZERO) {
+                                q[i][j] += kt * tau[j];
                             }
                         }
                     }
@@ -346,7 +348,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             let mut next = 0;
             for ax in 0..AXES {
                 plan.u[ax][k] = [lq.u[k][NU * ax], lq.u[k][NU * ax + 1]];
-                plan.x[ax][k] = core::array::from_fn(|i| lq.x[k][NX * ax + i]);
+                plan.x[ax][k].copy_from_slice(&lq.x[k][NX * ax..NX * (ax + 1)]);
                 plan.y[ax][k] = sp.rows_of(&plan.x[ax][k]);
                 for r in 0..ROWS {
                     plan.mu[ax][k][r] = if sp.is_hard_box(r) && ws.side[ax][k][r] != 0 {

@@ -99,26 +99,20 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
         q: &mut [[T; S]; S],
         l: &mut [T; S],
     ) {
-        for i in 0..NX {
-            for j in 0..NX {
-                let t = self.tracking[i][j];
-                if t != T::ZERO {
-                    q[o + i][o + j] += t;
-                }
+        // Dense loops without tests for zeros: adding a zero changes nothing, and branch-free
+        // loops are the faster ones at these sizes.
+        for (qi, ti) in q[o..o + NX].iter_mut().zip(self.tracking.iter()) {
+            for (qij, tij) in qi[o..o + NX].iter_mut().zip(ti) {
+                *qij += *tij;
             }
         }
         let (w_s, w_t) = self.washout[ax];
         q[o][o] += w_s;
         q[o + 3][o + 3] += w_t;
-        for out in &self.p.outputs {
-            if out.weight == T::ZERO {
-                continue;
-            }
+        for out in self.p.outputs.iter().filter(|o| o.weight != T::ZERO) {
             let wr = out.weight * self.reference(ax, out.target, k);
-            for i in 0..NX {
-                if out.c[i] != T::ZERO {
-                    l[o + i] -= wr * out.c[i];
-                }
+            for (li, ci) in l[o..o + NX].iter_mut().zip(&out.c) {
+                *li -= wr * *ci;
             }
         }
         if self.soft && soft_side != 0 {
@@ -149,22 +143,18 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
     ) -> ([T; NX], [T; NX]) {
         let mut g = [T::ZERO; NX];
         let mut m = [T::ZERO; NX];
-        for out in &self.p.outputs {
-            if out.weight == T::ZERO {
-                continue;
-            }
+        for out in self.p.outputs.iter().filter(|o| o.weight != T::ZERO) {
+            let c = &out.c;
             let mut cx_abs = T::ZERO;
             for i in 0..NX {
-                cx_abs += (out.c[i] * x[i]).abs();
+                cx_abs += (c[i] * x[i]).abs();
             }
             let r = self.reference(ax, out.target, k);
-            let we = out.weight * (dot6(&out.c, x) - r);
+            let we = out.weight * (dot6(c, x) - r);
             let we_abs = (out.weight * (cx_abs + r.abs())).abs();
             for i in 0..NX {
-                if out.c[i] != T::ZERO {
-                    g[i] += we * out.c[i];
-                    m[i] += we_abs * out.c[i].abs();
-                }
+                g[i] += we * c[i];
+                m[i] += we_abs * c[i].abs();
             }
         }
         let (w_s, w_t) = self.washout[ax];
@@ -219,11 +209,12 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
 
     /// The row values of a state.
     pub fn rows_of(&self, x: &[T; NX]) -> [T; ROWS] {
-        core::array::from_fn(|r| {
-            let spec = &self.p.rows[r];
+        let mut y = [T::ZERO; ROWS];
+        for (yr, spec) in y.iter_mut().zip(&self.p.rows) {
             let o = 3 * spec.chain.index();
-            spec.c[0] * x[o] + spec.c[1] * x[o + 1] + spec.c[2] * x[o + 2]
-        })
+            *yr = spec.c[0] * x[o] + spec.c[1] * x[o + 1] + spec.c[2] * x[o + 2];
+        }
+        y
     }
 }
 
