@@ -27,7 +27,7 @@ pub trait Real:
     fn of(x: f64) -> Self;
     /// Widens to `f64` (exact for both types).
     fn to_f64(self) -> f64;
-    /// Square root (`libm`).
+    /// Square root (`libm`, correctly rounded).
     fn sqrt(self) -> Self;
     /// Absolute value.
     fn abs(self) -> Self {
@@ -82,8 +82,8 @@ impl Real for f64 {
         libm::sqrt(self)
     }
     fn abs(self) -> Self {
-        // Clearing the sign bit: one instruction, where the compare of the default may branch.
-        f64::from_bits(self.to_bits() & !(1 << 63))
+        // The core method: one instruction, where the compare of the default may branch.
+        f64::abs(self)
     }
     fn is_finite(self) -> bool {
         f64::is_finite(self)
@@ -103,7 +103,7 @@ impl Real for f32 {
         libm::sqrtf(self)
     }
     fn abs(self) -> Self {
-        f32::from_bits(self.to_bits() & !(1 << 31))
+        f32::abs(self)
     }
     fn is_finite(self) -> bool {
         f32::is_finite(self)

@@ -549,13 +549,16 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
     p: usize,
     tol: &Tolerances<T>,
 ) -> Result<Elimination<P>, LqError> {
-    let mut e_ref = [T::ZERO; P];
-    let mut phi_ref = [T::ZERO; P];
+    // Norms are compared squared (with squared tolerances): no square root but the one that
+    // normalises each pivot.
+    let (rank2, dependent2) = (tol.rank * tol.rank, tol.dependent * tol.dependent);
+    let mut e_ref2 = [T::ZERO; P];
+    let mut phi_ref2 = [T::ZERO; P];
     let mut d_ref = [T::ZERO; P];
     for i in 0..p {
         e[i] = chain.phi_b(&phi[i]);
-        e_ref[i] = norm(&e[i]);
-        phi_ref[i] = norm(&phi[i]);
+        e_ref2[i] = dot(&e[i], &e[i]);
+        phi_ref2[i] = dot(&phi[i], &phi[i]);
         d_ref[i] = d[i].abs();
         coef[i] = [T::ZERO; P];
         coef[i][i] = T::ONE;
@@ -570,12 +573,13 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
             if is_pivot[i] {
                 continue;
             }
-            let en = norm(&e[i]);
-            let pn = norm(&phi[i]);
-            if !(en > tol.rank * e_ref[i]) || !(pn > T::ZERO) {
+            let en2 = dot(&e[i], &e[i]);
+            let pn2 = dot(&phi[i], &phi[i]);
+            if !(en2 > rank2 * e_ref2[i]) || !(pn2 > T::ZERO) {
                 continue;
             }
-            let score = en / pn;
+            // The squared ratio of input part to row: the same argmax as the ratio.
+            let score = en2 / pn2;
             if score > best_score {
                 best_score = score;
                 best = Some(i);
@@ -626,7 +630,7 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
         if is_pivot[i] {
             continue;
         }
-        if norm(&phi[i]) <= tol.dependent * phi_ref[i] {
+        if dot(&phi[i], &phi[i]) <= dependent2 * phi_ref2[i] {
             // Dependent on the others: harmless if its target is too.
             if d[i].abs() > tol.consistent * d_ref[i].max(T::of(1e-30)) {
                 return Err(LqError::Inconsistent);
