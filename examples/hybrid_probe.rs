@@ -154,10 +154,14 @@ fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
     let form = Formulation::new(&tuning, alg, N).with_soft_tilt_rate(soft);
     let data = mca_codegen::kkt::ProblemData::build(&form, &Default::default()).unwrap();
     let d32: &'static _ = Box::leak(Box::new(data.to_f32()));
-    let settings = Settings::<f32> {
+    let mut settings = Settings::<f32> {
         soft_tilt_rate: soft,
         ..Settings::default()
     };
+    if let Some(v) = std::env::var("BUDGET").ok().and_then(|v| v.parse().ok()) {
+        settings.work_budget = v;
+    }
+    let mut work = vec![];
     let mut solver = Box::new(Solver::<f32, N>::new(d32.problem(), settings).unwrap());
     let mut r = Box::new(References::<f32, N>::default());
     let mut plant = ModelPlant::new(tuning.dt);
@@ -189,9 +193,17 @@ fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
             }
         }
         solves.push(step.stats.refine.solves + step.stats.admm_iterations);
+        work.push(step.stats.work);
         plant.step(step.command.map(|u| u.map(|v| v as f64)));
     }
     solves.sort();
+    work.sort();
+    println!(
+        "f32 work units: median {} p99 {} max {}",
+        work[work.len() / 2],
+        work[(work.len() - 1) * 99 / 100],
+        work[work.len() - 1]
+    );
     println!(
         "f32 {name} N={N} {} soft={soft}: rmse {:.5}; work median {} p99 {} max {}; {paths:?}",
         alg.as_str(),

@@ -24,6 +24,8 @@ struct Line {
     status: String,
     iterations: u32,
     ticks: u64,
+    /// Work units the step charged ([`mca_runtime::solver::StepStats::work`]).
+    work: u32,
 }
 
 fn parse(text: &str) -> (Vec<Line>, f64, Vec<(usize, usize)>) {
@@ -42,6 +44,7 @@ fn parse(text: &str) -> (Vec<Line>, f64, Vec<(usize, usize)>) {
                     status: f[7].to_string(),
                     iterations: f[8].parse().unwrap(),
                     ticks: f[9].parse().unwrap(),
+                    work: f[10].parse().unwrap(),
                 });
             }
             Some(&"calibration") => {
@@ -133,8 +136,8 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
     ];
     let size = std::fs::read_to_string(format!("{dir}/size.txt")).unwrap();
     println!("{size}");
-    println!("| N | solver RAM (B) | iterations median / max | instructions per step median / max | f32 vs f64 RMSE |");
-    println!("| --- | --- | --- | --- | --- |");
+    println!("| N | solver RAM (B) | iterations median / max | instructions per step median / max | instructions per work unit median / max | f32 vs f64 RMSE |");
+    println!("| --- | --- | --- | --- | --- | --- |");
     for (n, f32_run, f64_run) in &runs {
         let device: Vec<&Line> = lines.iter().filter(|l| l.n == *n).collect();
         assert_eq!(device.len(), f32_run.len(), "N={n}: steps");
@@ -163,13 +166,26 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
         ins.sort_by(f64::total_cmp);
         let mut it: Vec<u32> = device.iter().map(|l| l.iterations).collect();
         it.sort();
+        // What a work unit costs on the device: the ratio a budget in units must assume
+        // (its largest) to bound a step's instructions.
+        let mut per_unit: Vec<f64> = device
+            .iter()
+            .map(|l| l.ticks as f64 * per_tick / l.work.max(1) as f64)
+            .collect();
+        per_unit.sort_by(f64::total_cmp);
+        assert!(
+            device.iter().all(|l| l.work > 0),
+            "N={n}: a step charged no work"
+        );
         let bytes = sizes.iter().find(|s| s.0 == *n).map_or(0, |s| s.1);
         println!(
-            "| {n} | {bytes} | {} / {} | {:.0} / {:.0} | {r32:.5} vs {r64:.5} (device = host to {worst:.1e}) |",
+            "| {n} | {bytes} | {} / {} | {:.0} / {:.0} | {:.0} / {:.0} | {r32:.5} vs {r64:.5} (device = host to {worst:.1e}) |",
             it[it.len() / 2],
             it[it.len() - 1],
             ins[ins.len() / 2],
             ins[ins.len() - 1],
+            per_unit[per_unit.len() / 2],
+            per_unit[per_unit.len() - 1],
         );
     }
 }

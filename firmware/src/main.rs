@@ -56,7 +56,7 @@ fn run<const N: usize>(
         let ticks = last.wrapping_sub(now) & 0x00ff_ffff;
         let c = s.output.command;
         hprintln!(
-            "step N={} {} {:e} {:e} {:e} {:e} {} {} {}",
+            "step N={} {} {:e} {:e} {:e} {:e} {} {} {} {}",
             N,
             s.index,
             c[0][0],
@@ -65,7 +65,8 @@ fn run<const N: usize>(
             c[1][1],
             s.output.status.as_str(),
             s.output.stats.refine.solves + s.output.stats.admm_iterations,
-            ticks
+            ticks,
+            s.output.stats.work
         );
         syst.clear_current();
         last = 0x00ff_ffff;
