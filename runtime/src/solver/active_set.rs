@@ -362,6 +362,13 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             let (mut t, mut blocking) = (T::ONE, None);
             let (cur, next) = (&self.plans[self.current], &self.plans[full]);
             let floor = tol.dual * kkt_full.mu_scale.max(self.kkt.mu_scale);
+            // Holding a crossed limit gives it a positive multiplier (its violation over its
+            // curvature in the held set's projected Hessian); a wrong sign means that
+            // curvature is lost to rounding (the limit nearly depends on the held ones), and
+            // the steps would only cycle between holding and dropping it.
+            if signed_multiplier(ws, next, added) < -floor {
+                return Outcome::Stalled;
+            }
             for_each_held(ws, |limit| {
                 if limit == added {
                     return;
