@@ -9,13 +9,15 @@ use mca::{reference_solver, scenario, split};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use mca_runtime::solver::{References, Settings, Solver};
 
+/// The environment variable `key` as a number, if set and valid.
+fn env_num<V: std::str::FromStr>(key: &str) -> Option<V> {
+    std::env::var(key).ok().and_then(|v| v.parse().ok())
+}
+
 fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     let tuning = Tuning::default();
     let drive = scenario::load(name, tuning.dt).unwrap();
-    let scale: f64 = std::env::var("SCALE")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(drive.default_scale);
+    let scale: f64 = env_num("SCALE").unwrap_or(drive.default_scale);
     let refs = split::references(&drive, scale, &tuning.filter);
     let form = Formulation::new(&tuning, alg, N).with_soft_tilt_rate(soft);
     let problem = mca::online::hand_built(&form).unwrap();
@@ -23,19 +25,19 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         soft_tilt_rate: soft,
         ..Settings::default()
     };
-    let envf = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-    if let Some(v) = envf("TOL_P") {
+    if let Some(v) = env_num::<f64>("TOL_P") {
         settings.kkt.primal = v;
     }
-    if let Some(v) = envf("TOL_D") {
+    if let Some(v) = env_num::<f64>("TOL_D") {
         settings.kkt.dual = v;
     }
-    if let Some(v) = envf("TOL_S") {
+    if let Some(v) = env_num::<f64>("TOL_S") {
         settings.kkt.stationarity = v;
     }
-    if let Some(v) = envf("BUDGET") {
-        settings.work_budget = v as u32;
+    if let Some(v) = env_num("BUDGET") {
+        settings.work_budget = v;
     }
+    let show: u32 = env_num("SHOW").unwrap_or(u32::MAX);
     if std::env::var("MODE").is_ok_and(|m| m == "admm") {
         settings.mode = mca_runtime::Mode::Admm;
     }
@@ -85,10 +87,6 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
             .or_insert(0usize) += 1;
         joint += step.stats.refine.joint_solves as usize;
         hits += step.stats.shifted_hit as usize;
-        let show: u32 = std::env::var("SHOW")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(u32::MAX);
         if !step.status.is_solved() || step.stats.refine.solves >= show {
             fails += !step.status.is_solved() as usize;
             if fails < 10 && (step.stats.refine.solves < show || i % 7 == 0) {
@@ -158,7 +156,7 @@ fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
         soft_tilt_rate: soft,
         ..Settings::default()
     };
-    if let Some(v) = std::env::var("BUDGET").ok().and_then(|v| v.parse().ok()) {
+    if let Some(v) = env_num("BUDGET") {
         settings.work_budget = v;
     }
     let mut work = vec![];

@@ -168,15 +168,15 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
         it.sort();
         // What a work unit costs on the device: the ratio a budget in units must assume
         // (its largest) to bound a step's instructions.
-        let mut per_unit: Vec<f64> = device
-            .iter()
-            .map(|l| l.ticks as f64 * per_tick / l.work.max(1) as f64)
-            .collect();
-        per_unit.sort_by(f64::total_cmp);
         assert!(
             device.iter().all(|l| l.work > 0),
             "N={n}: a step charged no work"
         );
+        let mut per_unit: Vec<f64> = device
+            .iter()
+            .map(|l| l.ticks as f64 * per_tick / l.work as f64)
+            .collect();
+        per_unit.sort_by(f64::total_cmp);
         let bytes = sizes.iter().find(|s| s.0 == *n).map_or(0, |s| s.1);
         println!(
             "| {n} | {bytes} | {} / {} | {:.0} / {:.0} | {:.0} / {:.0} | {r32:.5} vs {r64:.5} (device = host to {worst:.1e}) |",
