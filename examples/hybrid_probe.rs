@@ -51,6 +51,8 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     let (mut solves, mut hits, mut fails, mut worst_gap, mut worst_viol) =
         (vec![], 0usize, 0usize, 0f64, 0f64);
     let mut times = vec![];
+    // (µs, step, work units, status and path): the slowest steps and their price per unit.
+    let mut slowest: Vec<(f64, usize, u32, String)> = vec![];
     let mut joint = 0usize;
     let mut admm_iters = 0usize;
     let mut work = vec![];
@@ -73,6 +75,12 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         let t = std::time::Instant::now();
         let step = solver.step(&input.x0, &r);
         times.push(t.elapsed().as_secs_f64() * 1e6);
+        slowest.push((
+            *times.last().unwrap(),
+            i,
+            step.stats.work,
+            format!("{:?} {:?}", step.status, step.stats.path),
+        ));
         solves.push(step.stats.refine.solves);
         work.push(step.stats.work);
         admm_iters += step.stats.admm_iterations as usize;
@@ -116,6 +124,13 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
             }
         }
         plant.step(step.command);
+    }
+    slowest.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (us, i, w, what) in slowest.iter().take(5) {
+        println!(
+            "slow step {i}: {us:.0} us, {w} units ({:.2} units/us), {what}",
+            *w as f64 / us
+        );
     }
     work.sort();
     println!(

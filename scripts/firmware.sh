@@ -4,6 +4,8 @@
 #   target/firmware/output.txt   one line per step (commands, status, iterations, SysTick ticks)
 #   target/firmware/size.txt     arm-none-eabi-size of the ELF
 # Installs what it needs (Rust target, qemu-system-arm, binutils-arm-none-eabi) if missing.
+# With MCA_FIRMWARE_SOLVERS set (a file written by mca_codegen::device::source, as the tests
+# do), the firmware includes it instead of building the generator for its build script.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,7 +22,11 @@ fi
 
 out=target/firmware
 mkdir -p "$out"
-(cd firmware && cargo build --release --quiet)
+if [ -n "${MCA_FIRMWARE_SOLVERS:-}" ]; then
+    (cd firmware && cargo build --release --quiet --no-default-features)
+else
+    (cd firmware && cargo build --release --quiet)
+fi
 elf=firmware/target/thumbv7em-none-eabihf/release/mca-firmware
 arm-none-eabi-size "$elf" > "$out/size.txt"
 # -icount shift=0: every instruction takes 1 ns of virtual time, so SysTick ticks count

@@ -1,7 +1,7 @@
 //! The generated solver on an emulated Cortex-M4F against the host.
 //!
 //! `scripts/firmware.sh` builds `firmware/` for thumbv7em-none-eabihf with the f32 solvers
-//! generated from mca.toml (N = 25, 40), runs it on `qemu-system-arm -machine mps2-an386` and
+//! generated from mca.toml (N = 25, 40; written by [`mca_codegen::device::source`] here), runs it on `qemu-system-arm -machine mps2-an386` and
 //! records what it printed. This test runs that script, replays the same loop
 //! ([`mca_runtime::demo`]) on the host in f32 with the same data, and compares every step;
 //! then it compares f32 with f64 on the host, and reports sizes and work per step.
@@ -111,8 +111,23 @@ fn rmse(run: &[([f64; 4], f64)]) -> f64 {
 
 #[test]
 fn firmware_on_qemu_matches_the_host_f32_run() {
+    // The solver source is written here, by the generator this test already links, so the
+    // firmware's build does not compile the generator again for its build script.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = root.join("target/firmware");
+    std::fs::create_dir_all(out.join("tables")).unwrap();
+    let source = mca_codegen::device::source(
+        &root.join("mca.toml"),
+        &root.join("tables"),
+        &out.join("tables"),
+        &[25, 40],
+        "firmware",
+    )
+    .unwrap();
+    std::fs::write(out.join("solvers.rs"), source.code).unwrap();
     let status = Command::new("bash")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/firmware.sh"))
+        .arg(root.join("scripts/firmware.sh"))
+        .env("MCA_FIRMWARE_SOLVERS", out.join("solvers.rs"))
         .status()
         .expect("bash runs scripts/firmware.sh");
     assert!(status.success(), "scripts/firmware.sh failed");

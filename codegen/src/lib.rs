@@ -10,6 +10,7 @@
 //! - [`problem`]: the step's QP/SOCP in condensed and sparse form.
 //! - [`qp`]: the solver-neutral QP type.
 //! - [`emit`]: the generated solver modules as formatted Rust source.
+//! - [`device`]: f32 source for a device crate at chosen horizons.
 //! - [`kkt`]: the generated solver's data and its offline KKT factorizations.
 //! - [`table`]: explicit tables as files, their header and staleness; their construction.
 //! - [`training`]: the generated drives the tables are trained on, solved exactly.
@@ -17,6 +18,7 @@
 
 pub mod braking;
 pub mod condense;
+pub mod device;
 pub mod emit;
 pub mod filter;
 pub mod kkt;
