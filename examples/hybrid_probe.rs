@@ -3,7 +3,9 @@
 //! `cargo run --release --example hybrid_probe -- SCENARIO N ALG [EVERY] [soft]`
 //!
 //! Environment: `SCALE`, `BUDGET`, `MODE` (admm | admm_only), `TOL_P`/`TOL_D`/`TOL_S` (KKT
-//! tolerances), `SHOW=n` (print the rounds of some steps that took n solves or more).
+//! tolerances), `SHOW=n` (print the rounds of some steps that took n solves or more),
+//! `REPEAT=r` (each step's time is the least of r runs from the same state), `CSV=path` (one
+//! row per step: time, work units and what they were charged for).
 use mca::plant::{ModelPlant, Plant};
 use mca::{reference_solver, scenario, split};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
@@ -38,6 +40,13 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         settings.work_budget = v;
     }
     let show: u32 = env_num("SHOW").unwrap_or(u32::MAX);
+    let repeat: u32 = env_num("REPEAT").unwrap_or(1);
+    let mut csv = std::env::var("CSV").ok().map(|p| {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(p).unwrap());
+        use std::io::Write;
+        writeln!(f, "step,us,work,solves,joint_solves,axis_stages,axis_rows,joint_stages,joint_rows,admm_iterations,path").unwrap();
+        f
+    });
     if std::env::var("MODE").is_ok_and(|m| m == "admm") {
         settings.mode = mca_runtime::Mode::Admm;
     }
@@ -72,14 +81,41 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
                 r.g[ax][k] = input.preview[ax].g[k];
             }
         }
+        // REPEAT=r: the least of r timings of this step, each from the same solver state.
+        let mut least = f64::INFINITY;
+        for _ in 1..repeat {
+            let mut copy = solver.clone();
+            let t = std::time::Instant::now();
+            let _ = copy.step(&input.x0, &r);
+            least = least.min(t.elapsed().as_secs_f64() * 1e6);
+        }
         let t = std::time::Instant::now();
         let step = solver.step(&input.x0, &r);
-        times.push(t.elapsed().as_secs_f64() * 1e6);
+        times.push(least.min(t.elapsed().as_secs_f64() * 1e6));
+        if let Some(csv) = csv.as_mut() {
+            use std::io::Write;
+            let c = step.stats.refine;
+            writeln!(
+                csv,
+                "{i},{:.2},{},{},{},{},{},{},{},{},{:?}",
+                times.last().unwrap(),
+                step.stats.work,
+                c.solves,
+                c.joint_solves,
+                c.factored.axis_stages,
+                c.factored.axis_rows,
+                c.factored.joint_stages,
+                c.factored.joint_rows,
+                step.stats.admm_iterations,
+                step.stats.path
+            )
+            .unwrap();
+        }
         slowest.push((
             *times.last().unwrap(),
             i,
             step.stats.work,
-            format!("{:?} {:?}", step.status, step.stats.path),
+            format!("{:?} {:?}", step.status, step.stats),
         ));
         solves.push(step.stats.refine.solves);
         work.push(step.stats.work);

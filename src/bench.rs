@@ -68,7 +68,17 @@ pub struct SolverStats {
     /// The generated solver's work (candidates, factorizations, ADMM, budget).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub work: Option<crate::metrics::GeneratedWork>,
+    /// The generated solver's slowest price of work: the least work units per µs over the
+    /// steps that used at least [`PRICED_STEP_UNITS`] (each at its least time over the
+    /// repeats). The tuning's `generated_solver.units_per_us` should stay below it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub least_units_per_us: Option<f64>,
 }
+
+/// Steps with less work than this many units are not priced in
+/// [`SolverStats::least_units_per_us`]: their fixed costs (the call, the timer) dominate, and
+/// they are far from any budget.
+pub const PRICED_STEP_UNITS: u32 = 1_000;
 
 /// One (scenario, horizon) of the benchmark.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -133,7 +143,15 @@ impl Tally {
     }
 
     fn finish(mut self, name: &str) -> SolverStats {
+        let least_units_per_us = self
+            .work
+            .iter()
+            .zip(&self.times)
+            .filter(|(w, _)| w.work >= PRICED_STEP_UNITS)
+            .map(|(w, &t)| w.work as f64 / t)
+            .min_by(f64::total_cmp);
         SolverStats {
+            least_units_per_us,
             solver: name.into(),
             median_us: percentile(&mut self.times, 0.5),
             p99_us: percentile(&mut self.times, 0.99),
@@ -569,8 +587,8 @@ pub fn run(
 /// peer's median to the hybrid's, accuracy, and for the generated modes their work.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| scenario | N | mode | steps | solver | median µs | p99 µs | max µs | ratio (median) | exact / scored | failures | worst gap | lowest gap | worst violation | shifted / table hits | factorizations median / p99 / max | ADMM it. median / p99 / max | budget out |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| scenario | N | mode | steps | solver | median µs | p99 µs | max µs | ratio (median) | exact / scored | failures | worst gap | lowest gap | worst violation | shifted / table hits | factorizations median / p99 / max | ADMM it. median / p99 / max | budget out | least units/µs |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for r in rows {
         let base = r
@@ -595,7 +613,7 @@ pub fn table(rows: &[BenchRow]) -> String {
                 None => ("".into(), "".into(), "".into(), "".into()),
             };
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1}× | {} / {} | {} | {:.1e} | {:.1e} | {:.1e} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1}× | {} / {} | {} | {:.1e} | {:.1e} | {:.1e} | {} | {} | {} | {} | {} |\n",
                 r.scenario,
                 r.horizon,
                 if r.soft { "soft" } else { "hard" },
@@ -615,6 +633,8 @@ pub fn table(rows: &[BenchRow]) -> String {
                 fact,
                 admm,
                 budget,
+                st.least_units_per_us
+                    .map_or_else(String::new, |u| format!("{u:.2}")),
             ));
         }
     }

@@ -192,6 +192,15 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
             .map(|l| l.ticks as f64 * per_tick / l.work as f64)
             .collect();
         per_unit.sort_by(f64::total_cmp);
+        // The budget's prices are fitted so that a unit costs about the same whatever a step
+        // spends it on (README, "The price of a work unit"): the dearest step's unit within
+        // a quarter of the median's, on the device as on the host.
+        let (median_unit, dearest_unit) =
+            (per_unit[per_unit.len() / 2], per_unit[per_unit.len() - 1]);
+        assert!(
+            dearest_unit <= 1.25 * median_unit,
+            "N={n}: a work unit cost {dearest_unit:.0} instructions, the median {median_unit:.0}"
+        );
         let bytes = sizes.iter().find(|s| s.0 == *n).map_or(0, |s| s.1);
         println!(
             "| {n} | {bytes} | {} / {} | {:.0} / {:.0} | {:.0} / {:.0} | {r32:.5} vs {r64:.5} (device = host to {worst:.1e}) |",

@@ -7,10 +7,11 @@
 //! for an infeasible set is retried from the last set that solved, one change at a time; so
 //! is a set seen before (a cycle). Every round is charged to the step's [`Budget`].
 
-use super::budget::{plan_solve_units, Budget};
+use super::budget::{plan_tail_cost, Budget};
 use super::dense::ChainModel;
+use super::equality_lq::LqError;
 use super::kkt::{self, signed_multiplier, Kkt, KktTolerances, Limit, StepSize};
-use super::plan::{DiscLinearization, Plan, PlanSolver};
+use super::plan::{DiscLinearization, FactorCounts, Plan, PlanSolver};
 use super::stage_problem::StageProblem;
 use super::working_set::WorkingSet;
 use crate::problem::{AXES, ROWS};
@@ -38,6 +39,8 @@ pub struct RefineCounts {
     pub working_set_steps: u32,
     /// Solves that failed (an infeasible or degenerate working set).
     pub failed_solves: u32,
+    /// The backward-pass stages of all solves, and the equalities they held.
+    pub factored: FactorCounts,
 }
 
 /// Rounds of the last working sets remembered to notice a cycle.
@@ -152,21 +155,27 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         budget: &mut Budget,
         counts: &mut RefineCounts,
     ) -> Result<(usize, Kkt<T>), Outcome> {
-        let stages = self.solver.stages_to_factor(ws, lin);
-        if !budget.take(plan_solve_units(N, stages.axis_stages, stages.joint_stages)) {
+        if !budget.take(plan_tail_cost(N, ws.holds_disc())) {
             return Err(Outcome::Budget);
         }
         counts.solves += 1;
         counts.joint_solves += ws.holds_disc() as u32;
         let slot = self.free();
-        if self
-            .solver
-            .solve(sp, ws, lin, &mut self.plans[slot])
-            .is_err()
-        {
-            counts.failed_solves += 1;
-            self.record(ws, true, false);
-            return Err(Outcome::Stalled);
+        match self.solver.solve(
+            sp,
+            ws,
+            lin,
+            &mut self.plans[slot],
+            budget,
+            &mut counts.factored,
+        ) {
+            Ok(()) => {}
+            Err(LqError::OutOfBudget) => return Err(Outcome::Budget),
+            Err(_) => {
+                counts.failed_solves += 1;
+                self.record(ws, true, false);
+                return Err(Outcome::Stalled);
+            }
         }
         let kkt = kkt::check(sp, chain, ws, &self.plans[slot]);
         if kkt.feasible(tol) {

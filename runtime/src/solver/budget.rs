@@ -1,52 +1,88 @@
 //! The work budget of one step, so that a step ends on time whatever it meets.
 //!
-//! Work is counted in units of one stage of a one-axis Riccati factorization (the
-//! 6-state, 2-input backward step of [`super::equality_lq`]); the other kernels are charged
-//! by their flop counts relative to it. A step that runs out returns the best safe command it
-//! has, with a status saying so. The application derives the limit from the deadline of the
-//! tuning file and the target's measured speed in these units.
+//! Work is counted in units of one stage of a one-axis Riccati factorization holding no
+//! equality (the 6-state, 2-input backward step of [`super::equality_lq`]). Every kernel is
+//! priced in sixteenths of that unit ([`Cost`]), from its instruction count relative to it
+//! (fitted over whole closed loops, the README's "work budget" section), so that a unit takes
+//! about the same time whatever mix of kernels a step runs. Each cost is taken before the work
+//! it pays for starts; a step that runs out returns the best safe command it has, with a
+//! status saying so. The application derives the limit from the deadline of the tuning file
+//! and the target's measured speed in these units.
 
-/// Units of one plan solve whose backward passes run over `axis_stages` one-axis stages
-/// and `joint_stages` stages of both axes (12 states: (12/6)³ = 8 times a one-axis stage),
-/// plus the forward sweeps and the KKT check over all `n` stages (about a third of a stage
-/// each).
-pub const fn plan_solve_units(n: usize, axis_stages: usize, joint_stages: usize) -> u32 {
-    (axis_stages as u32) + 8 * (joint_stages as u32) + (n as u32)
+/// Sixteenths of a work unit in one unit.
+pub const PARTS_PER_UNIT: u32 = 16;
+
+/// A price in sixteenths of a work unit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Cost(pub u32);
+
+/// The step's own work over `n` stages, whatever path it takes: the stage problem, the
+/// shifted candidate, the command and its limits (3/16 of a unit per stage).
+pub const fn step_cost(n: usize) -> Cost {
+    Cost(3 * n as u32)
 }
 
-/// Units of one ADMM iteration (both axes: the two sweeps with the offline factors and the
-/// proximal step, about a quarter of a factorization stage per axis).
-pub const fn admm_iteration_units(n: usize) -> u32 {
-    (n as u32).div_ceil(2)
+/// One backward-pass stage holding `rows` equalities (its own and the carried ones), of both
+/// axes together (`joint`: 12 states, 4 units and 19/16 per row) or of one axis (1 unit and
+/// 7/16 per row).
+pub const fn factor_stage_cost(joint: bool, rows: usize) -> Cost {
+    if joint {
+        Cost(64 + 19 * rows as u32)
+    } else {
+        Cost(16 + 7 * rows as u32)
+    }
+}
+
+/// The rest of one plan solve over `n` stages: the forward sweeps, the plan's rows and the
+/// complete KKT check, of both axes together (`joint`, 30/16 of a unit per stage) or axis by
+/// axis (23/16).
+pub const fn plan_tail_cost(n: usize, joint: bool) -> Cost {
+    Cost(if joint { 30 } else { 23 } * n as u32)
+}
+
+/// One ADMM iteration over `n` stages (both axes: the two sweeps with the offline factors
+/// and the proximal step, 12/16 of a unit per stage).
+pub const fn admm_iteration_cost(n: usize) -> Cost {
+    Cost(12 * n as u32)
 }
 
 /// Work spent against a limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Budget {
-    limit: u32,
-    used: u32,
+    /// Limit, sixteenths.
+    limit: u64,
+    /// Spent, sixteenths.
+    used: u64,
 }
 
 impl Budget {
     /// A budget of `limit` units.
     pub const fn new(limit: u32) -> Self {
-        Self { limit, used: 0 }
-    }
-
-    /// Charges `units` if they fit; false (nothing charged) if they do not.
-    pub fn take(&mut self, units: u32) -> bool {
-        match self.used.checked_add(units) {
-            Some(total) if total <= self.limit => {
-                self.used = total;
-                true
-            }
-            _ => false,
+        Self {
+            limit: limit as u64 * PARTS_PER_UNIT as u64,
+            used: 0,
         }
     }
 
-    /// Units spent.
+    /// Charges `cost` if it fits; false (nothing charged) if it does not.
+    pub fn take(&mut self, cost: Cost) -> bool {
+        let total = self.used + cost.0 as u64;
+        if total <= self.limit {
+            self.used = total;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// Units spent, rounded up.
     pub const fn used(&self) -> u32 {
-        self.used
+        let units = self.used.div_ceil(PARTS_PER_UNIT as u64);
+        if units > u32::MAX as u64 {
+            u32::MAX
+        } else {
+            units as u32
+        }
     }
 }
 
@@ -56,13 +92,24 @@ mod tests {
 
     #[test]
     fn take_stops_at_the_limit() {
+        let unit = Cost(PARTS_PER_UNIT);
         let mut b = Budget::new(10);
-        assert!(b.take(6));
-        assert!(!b.take(5));
-        assert!(b.take(4));
+        for _ in 0..6 {
+            assert!(b.take(unit));
+        }
+        assert!(!b.take(Cost(5 * PARTS_PER_UNIT)));
+        assert!(b.take(Cost(4 * PARTS_PER_UNIT)));
         assert_eq!(b.used(), 10);
-        assert!(!b.take(1));
+        assert!(!b.take(Cost(1)));
         let mut big = Budget::new(u32::MAX);
-        assert!(big.take(u32::MAX) && !big.take(1));
+        assert!(big.take(Cost(u32::MAX)) && big.used() == u32::MAX.div_ceil(PARTS_PER_UNIT));
+    }
+
+    #[test]
+    fn fractions_add_up_and_round_up() {
+        let mut b = Budget::new(1);
+        assert!(b.take(Cost(3)) && b.used() == 1);
+        assert!(b.take(Cost(13)) && b.used() == 1);
+        assert!(!b.take(Cost(1)));
     }
 }

@@ -105,6 +105,8 @@ pub enum LqError {
     TooManyConstraints,
     /// The equalities contradict each other, or the measured state.
     Inconsistent,
+    /// The meter of [`EqualityLq::factor_from`] stopped the pass (the work budget ran out).
+    OutOfBudget,
     /// A value became NaN or infinite.
     NonFinite,
 }
@@ -251,7 +253,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         cost: impl FnMut(usize, &mut [[T; S]; S], &mut [T; S]),
         equalities: impl FnMut(usize, &mut Equalities<T, S, P>) -> bool,
     ) -> Result<(), LqError> {
-        self.factor_from(N - 1, chain, r, tol, cost, equalities)
+        self.factor_from(N - 1, chain, r, tol, cost, equalities, |_| true)
     }
 
     /// The stage a backward pass restarts at when stages `top + 1..N` are unchanged since the
@@ -268,7 +270,9 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
     /// The backward pass over stages [`Self::restart_stage`]`(top)` down to 0 only, the
     /// later stages' factors kept from the last successful pass. Valid only when the cost
     /// and equalities of stages above `top` are those of that pass; bit for bit the full
-    /// pass then.
+    /// pass then. `meter(p)` is called as each stage starts, with the equalities it holds
+    /// (its own and the carried ones); false stops the pass with [`LqError::OutOfBudget`]
+    /// (the factors then hold a mix of two passes, and the next pass must be full).
     pub fn factor_from(
         &mut self,
         top: usize,
@@ -277,6 +281,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         tol: &Tolerances<T>,
         mut cost: impl FnMut(usize, &mut [[T; S]; S], &mut [T; S]),
         mut equalities: impl FnMut(usize, &mut Equalities<T, S, P>) -> bool,
+        mut meter: impl FnMut(usize) -> bool,
     ) -> Result<(), LqError> {
         let top = self.restart_stage(top);
         let (mut pm, mut pv) = match self.to_go.get(top + 1) {
@@ -295,6 +300,9 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             let p = originals + carried.len();
             if p > P {
                 return Err(LqError::TooManyConstraints);
+            }
+            if !meter(p) {
+                return Err(LqError::OutOfBudget);
             }
             // The combined rows: the stage's own, then the carried constraint-to-go.
             let mut phi = [[T::ZERO; S]; P];
@@ -881,6 +889,7 @@ mod tests {
                     .filter(|(s, _, _)| *s == k)
                     .all(|(_, phi, d)| list.push(Equality { phi: *phi, d: *d }))
             },
+            |_| true,
         )
         .unwrap();
         lq.solve(&chain(), &[0.1, -0.2, 0.3, 0.05, 0.01, -0.02], &tol)

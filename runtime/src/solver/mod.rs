@@ -36,7 +36,7 @@ use crate::status::StepStatus;
 use crate::table::Table;
 use active_set::{Outcome, RefineCounts, Refinement};
 use admm::{Admm, AdmmSettings};
-use budget::{admm_iteration_units, Budget};
+use budget::{admm_iteration_cost, step_cost, Budget};
 use dense::ChainModel;
 use equality_lq::Tolerances;
 use kkt::KktTolerances;
@@ -339,6 +339,11 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             tracking: &tracking,
         };
         let mut budget = Budget::new(self.settings.work_budget);
+        // The step's own work is taken first; a budget too small for it leaves the safe
+        // command only.
+        if !budget.take(step_cost(N)) {
+            stats.budget_exhausted = true;
+        }
         self.refinement.start_step();
         let mut solved = None;
         if self.settings.mode == Mode::Hybrid {
@@ -506,7 +511,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             (Mode::Hybrid, _) | (_, false) => self.admm.start_cold(),
             (_, true) => self.admm.start_shifted(),
         }
-        let units = admm_iteration_units(N);
+        let units = admm_iteration_cost(N);
         let max_iter = self.settings.admm.max_iter;
         let check_every = self.settings.admm.check_every.max(1);
         let mut next_refine = ADMM_REFINE_FIRST;

@@ -8,6 +8,7 @@
 //! `t_k` and `κ_k = ν_k/|s̄_k|` at the point s̄_k the half-plane was taken at, so that
 //! turning the half-planes to the new point is a Newton (SQP) step on `|s_brk| = R`.
 
+use super::budget::{factor_stage_cost, Budget};
 use super::dense::ChainModel;
 use super::equality_lq::{Equalities, Equality, EqualityLq, LqError, Tolerances};
 use super::stage_problem::{StageProblem, DISC, OMEGA};
@@ -127,14 +128,18 @@ impl<T: Real, const N: usize> DiscLinearization<T, N> {
     }
 }
 
-/// The stages one plan solve factors, per kind of backward pass.
+/// The backward-pass stages that plan solves ran, and the equalities those stages held (their
+/// own and the carried ones): what the budget was charged for them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Refactor {
-    /// Stages of one-axis passes (both axes summed; an axis whose working set did not change
-    /// since its last pass of this step runs none).
-    pub axis_stages: usize,
-    /// Stages of the two-axis pass (the disc held).
-    pub joint_stages: usize,
+pub struct FactorCounts {
+    /// One-axis stages.
+    pub axis_stages: u32,
+    /// Equalities summed over the one-axis stages.
+    pub axis_rows: u32,
+    /// Two-axis stages.
+    pub joint_stages: u32,
+    /// Equalities summed over the two-axis stages.
+    pub joint_rows: u32,
 }
 
 /// The workspace that turns a working set into its plan.
@@ -175,22 +180,6 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         self.joint_factored = None;
     }
 
-    /// The stages the backward passes of the next [`Self::solve`] of `ws` and `lin` run
-    /// over: N per pass, or fewer after a solve of the same kind this step.
-    pub fn stages_to_factor(&self, ws: &WorkingSet<N>, lin: &DiscLinearization<T, N>) -> Refactor {
-        if ws.holds_disc() {
-            Refactor {
-                axis_stages: 0,
-                joint_stages: self.joint_stages(ws, lin),
-            }
-        } else {
-            Refactor {
-                axis_stages: (0..AXES).map(|ax| self.axis_stages(ws, ax)).sum(),
-                joint_stages: 0,
-            }
-        }
-    }
-
     /// Stages the next one-axis pass of axis `ax` runs over.
     fn axis_stages(&self, ws: &WorkingSet<N>, ax: usize) -> usize {
         let Some(done) = &self.axis_factored[ax] else {
@@ -220,19 +209,23 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         }
     }
 
-    /// The plan of `ws` (the disc linearised by `lin`) into `plan`.
+    /// The plan of `ws` (the disc linearised by `lin`) into `plan`. Each backward-pass stage
+    /// is charged to `budget` as it starts ([`factor_stage_cost`]) and counted in `counts`;
+    /// [`LqError::OutOfBudget`] if the budget runs out first.
     pub fn solve(
         &mut self,
         sp: &StageProblem<'_, '_, T, N>,
         ws: &WorkingSet<N>,
         lin: &DiscLinearization<T, N>,
         plan: &mut Plan<T, N>,
+        budget: &mut Budget,
+        counts: &mut FactorCounts,
     ) -> Result<(), LqError> {
         if ws.holds_disc() {
-            self.solve_joint(sp, ws, lin, plan)
+            self.solve_joint(sp, ws, lin, plan, budget, counts)
         } else {
             for ax in 0..AXES {
-                self.solve_axis(sp, ws, ax, plan)?;
+                self.solve_axis(sp, ws, ax, plan, budget, counts)?;
             }
             plan.nu = [T::ZERO; N];
             Ok(())
@@ -245,6 +238,8 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         ws: &WorkingSet<N>,
         ax: usize,
         plan: &mut Plan<T, N>,
+        budget: &mut Budget,
+        counts: &mut FactorCounts,
     ) -> Result<(), LqError> {
         let side = &ws.side[ax];
         let r = sp.p.input_weight;
@@ -261,6 +256,14 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
                 &self.tol,
                 |k, q, l| sp.add_stage_cost(ax, k, side[k][OMEGA], 0, q, l),
                 |k, list| push_rows(sp, &side[k], 0, list),
+                |rows| {
+                    let taken = budget.take(factor_stage_cost(false, rows));
+                    if taken {
+                        counts.axis_stages += 1;
+                        counts.axis_rows += rows as u32;
+                    }
+                    taken
+                },
             )?;
             lq.solve(&self.chain, &sp.x0[ax], &self.tol)?;
             self.axis_factored[ax] = Some(*side);
@@ -289,6 +292,8 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         ws: &WorkingSet<N>,
         lin: &DiscLinearization<T, N>,
         plan: &mut Plan<T, N>,
+        budget: &mut Budget,
+        counts: &mut FactorCounts,
     ) -> Result<(), LqError> {
         let iw = sp.p.input_weight;
         let r = [iw[0], iw[1], iw[0], iw[1]];
@@ -338,6 +343,14 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
                                 phi: both(lin.normal[k]),
                                 d: radius,
                             }))
+                },
+                |rows| {
+                    let taken = budget.take(factor_stage_cost(true, rows));
+                    if taken {
+                        counts.joint_stages += 1;
+                        counts.joint_rows += rows as u32;
+                    }
+                    taken
                 },
             )?;
         }
