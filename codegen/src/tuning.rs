@@ -393,8 +393,10 @@ pub struct GeneratedSolver {
     /// Share of the step deadline the solver's work budget may use. Default 0.8.
     pub budget_share: f64,
     /// The target's speed in work units per µs (a unit is one stage of a one-axis Riccati
-    /// factorization, `mca_runtime::solver::budget`). Default 2, below what `mca bench`
-    /// measures on the project's 2-core x86-64 machine (about 3).
+    /// factorization, `mca_runtime::solver::budget`); set it at or below the least
+    /// units/µs `mca bench` reports on the target. Default 2 (the project's 2-core x86-64
+    /// machine measured 1.7–2.2: with the default share a step at the budget ends by
+    /// 9.5 ms of a 10 ms deadline).
     pub units_per_us: f64,
 }
 
