@@ -29,7 +29,7 @@ fn assert_one_line(err: &str) {
 #[test]
 fn malformed_drive_files_name_file_line_and_column() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: [(&str, &str); 8] = [
+    let cases: [(&str, &str); 10] = [
         (
             "t,a_long\n0,0\n0.01,0\n",
             ":1: header has no column `a_lat`",
@@ -47,7 +47,12 @@ fn malformed_drive_files_name_file_line_and_column() {
             ":4:1: column `t`: time 0.02 does not increase",
         ),
         ("t,a_long,a_lat\n", "no data rows"),
-        ("", "header has no column `t`"),
+        ("", "file is empty"),
+        (" \n\n", "file holds only white space"),
+        (
+            "t,a_long,a_lat\n0,0\u{0},0\n",
+            ":2: not text: binary data at byte 18",
+        ),
         (
             "t,a_long,a_lat\n0,0,0\n0.01,0\n",
             ":3:3: column `a_lat`: missing value",

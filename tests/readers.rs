@@ -167,6 +167,15 @@ fn malformed_kitti_folders_name_the_file_line_and_field() {
     let err = kitti::read(tmp.path()).unwrap_err().to_string();
     assert!(err.contains("not a KITTI drive"), "{err}");
 
+    // A binary data file is named as binary, with the line and byte where it starts.
+    let d = fresh("binary");
+    std::fs::write(oxts(&d, "data/0000000002.txt"), b"49.0 8.4\n\xff\xfe\x00").unwrap();
+    let err = kitti::read(&d).unwrap_err().to_string();
+    assert!(
+        err.contains("0000000002.txt:2: not text: binary data at byte 9"),
+        "{err}"
+    );
+
     // At the CLI: one line, exit 2.
     let d = fresh("cli");
     std::fs::write(oxts(&d, "data/0000000001.txt"), "").unwrap();

@@ -9,6 +9,7 @@
 
 pub mod carsim;
 pub mod kitti;
+pub mod text;
 
 use std::path::{Path, PathBuf};
 
@@ -57,7 +58,17 @@ pub enum DriveError {
         /// What is wrong.
         message: String,
     },
-    /// No data (or a single sample: a drive needs a duration).
+    /// The file is binary, not text (a NUL byte or invalid UTF-8).
+    #[error("{path}:{line}: not text: binary data at byte {byte}")]
+    NotText {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line where the binary data starts.
+        line: u64,
+        /// 0-based byte offset where it starts.
+        byte: usize,
+    },
+    /// An empty file, no data (or a single sample: a drive needs a duration).
     #[error("{path}: {message}")]
     Empty {
         /// The file.
@@ -88,6 +99,7 @@ pub fn read_any(path: &Path) -> Result<DriveSamples, DriveError> {
         path: path.into(),
         source,
     })?;
+    text::check(&text, path)?;
     let first = text
         .split(|&b| b == b'\n')
         .find(|l| !l.iter().all(u8::is_ascii_whitespace))
@@ -104,6 +116,7 @@ fn read_text(path: &Path) -> Result<String, DriveError> {
         path: path.into(),
         source,
     })?;
+    text::not_binary(&bytes, path)?;
     String::from_utf8(bytes).map_err(|e| DriveError::Csv {
         path: path.into(),
         line: 1,
@@ -122,6 +135,7 @@ pub fn read(path: &Path) -> Result<DriveSamples, DriveError> {
 
 /// Parses drive CSV bytes; `path` names the source in messages.
 pub fn parse(bytes: &[u8], path: &Path) -> Result<DriveSamples, DriveError> {
+    text::check(bytes, path)?;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
