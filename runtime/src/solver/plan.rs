@@ -142,6 +142,25 @@ pub struct FactorCounts {
     pub joint_rows: u32,
 }
 
+impl FactorCounts {
+    /// Takes the price of one backward-pass stage holding `rows` equalities (of both axes if
+    /// `joint`) from `budget` and counts the stage; false, nothing taken or counted, if it
+    /// does not fit.
+    fn charge(&mut self, budget: &mut Budget, joint: bool, rows: usize) -> bool {
+        if !budget.take(factor_stage_cost(joint, rows)) {
+            return false;
+        }
+        if joint {
+            self.joint_stages += 1;
+            self.joint_rows += rows as u32;
+        } else {
+            self.axis_stages += 1;
+            self.axis_rows += rows as u32;
+        }
+        true
+    }
+}
+
 /// The workspace that turns a working set into its plan.
 ///
 /// Within a step, a solve refactors only the stages up to the highest one whose working set
@@ -256,14 +275,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
                 &self.tol,
                 |k, q, l| sp.add_stage_cost(ax, k, side[k][OMEGA], 0, q, l),
                 |k, list| push_rows(sp, &side[k], 0, list),
-                |rows| {
-                    let taken = budget.take(factor_stage_cost(false, rows));
-                    if taken {
-                        counts.axis_stages += 1;
-                        counts.axis_rows += rows as u32;
-                    }
-                    taken
-                },
+                |rows| counts.charge(budget, false, rows),
             )?;
             lq.solve(&self.chain, &sp.x0[ax], &self.tol)?;
             self.axis_factored[ax] = Some(*side);
@@ -344,14 +356,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
                                 d: radius,
                             }))
                 },
-                |rows| {
-                    let taken = budget.take(factor_stage_cost(true, rows));
-                    if taken {
-                        counts.joint_stages += 1;
-                        counts.joint_rows += rows as u32;
-                    }
-                    taken
-                },
+                |rows| counts.charge(budget, true, rows),
             )?;
         }
         self.joint_factored = Some((*ws, *lin));
