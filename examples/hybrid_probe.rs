@@ -5,7 +5,8 @@
 //! Environment: `SCALE`, `BUDGET`, `MODE` (admm | admm_only), `TOL_P`/`TOL_D`/`TOL_S` (KKT
 //! tolerances), `SHOW=n` (print the rounds of some steps that took n solves or more),
 //! `REPEAT=r` (each step's time is the least of r runs from the same state), `CSV=path` (one
-//! row per step: time, work units and what they were charged for).
+//! row per step: time, work units and what they were charged for); with `F32=1` the f32
+//! solver, and `SHOW_AT=i` prints the rounds of step i.
 use mca::plant::{ModelPlant, Plant};
 use mca::{reference_solver, scenario, split};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
@@ -241,9 +242,21 @@ fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
                 println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
             }
         }
+        if std::env::var("SHOW_AT").is_ok_and(|v| v.parse() == Ok(i)) {
+            println!("step {i}: {:?}", step.stats);
+            for r in solver.rounds() {
+                println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
+            }
+        }
         solves.push(step.stats.refine.solves + step.stats.admm_iterations);
         work.push(step.stats.work);
         plant.step(step.command.map(|u| u.map(|v| v as f64)));
+    }
+    if let Some((i, w)) = work.iter().enumerate().max_by_key(|(_, w)| **w) {
+        println!(
+            "f32 dearest step {i}: {w} units; total {}",
+            work.iter().map(|&w| w as u64).sum::<u64>()
+        );
     }
     solves.sort();
     work.sort();

@@ -5,7 +5,9 @@
 //! (every wrong-signed limit dropped, every crossed one added) while turning the disc's
 //! half-planes to the new braking points (a Newton step on the circle). A step that asks
 //! for an infeasible set is retried from the last set that solved, one change at a time; so
-//! is a set seen before (a cycle). Every round is charged to the step's [`Budget`].
+//! is a set seen before (a cycle). A round that only turns the half-planes is re-solved on
+//! the kept factors while that converges ([`CHORDS`], [`CHORD_GAIN`]). Every round is charged
+//! to the step's [`Budget`].
 
 use super::budget::{plan_tail_cost, Budget};
 use super::dense::ChainModel;
@@ -39,6 +41,9 @@ pub struct RefineCounts {
     pub working_set_steps: u32,
     /// Solves that failed (an infeasible or degenerate working set).
     pub failed_solves: u32,
+    /// Plans re-solved on kept two-axis factors after a turn of the disc's half-planes alone
+    /// (no backward pass: [`PlanSolver::resolve_turned`]); not counted in `solves`.
+    pub resolves: u32,
     /// The backward-pass stages of all solves, and the equalities they held.
     pub factored: FactorCounts,
 }
@@ -50,6 +55,13 @@ const HISTORY: usize = 8;
 /// large change of the references (a step without preview) they need more, and the dual steps,
 /// one limit per solve, cost far more than the rounds they replace (README: measurements).
 const PRIMAL_DUAL_ROUNDS: u32 = 20;
+/// Turns in a row re-solved on kept factors ([`PlanSolver::resolve_turned`]) before a full
+/// solve: each converges at the rate of the turn since the factors' half-planes, so a few are
+/// worth it.
+const CHORDS: u32 = 4;
+/// A turn re-solved on kept factors must cut the KKT residual by this factor, or the next
+/// round is a full solve (a chord step costs about a third of one).
+const CHORD_GAIN: f64 = 4.0;
 /// Rounds of a step kept in the diagnostic log.
 pub const LOG: usize = 32;
 
@@ -82,6 +94,8 @@ pub struct Refinement<T, const N: usize> {
     history: [u64; HISTORY],
     log: [Round<T>; LOG],
     logged: usize,
+    /// The plan whose turn alone the next round re-solves on kept factors, if so decided.
+    chord_from: Option<usize>,
 }
 
 impl<T: Real, const N: usize> Refinement<T, N> {
@@ -96,6 +110,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             history: [0; HISTORY],
             log: [Round::default(); LOG],
             logged: 0,
+            chord_from: None,
         }
     }
 
@@ -122,6 +137,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         self.solver.start_step();
         self.best = None;
         self.logged = 0;
+        self.chord_from = None;
     }
 
     /// The current plan (after an optimal refinement, the optimum).
@@ -187,6 +203,44 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         Ok((slot, kkt))
     }
 
+    /// Re-solves `ws` turned to `lin` on the kept two-axis factors from the current plan
+    /// (charged to the budget) into a free buffer and checks it; a full solve where the kept
+    /// factors fail it.
+    #[allow(clippy::too_many_arguments)]
+    fn resolve_into_free(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        chain: &ChainModel<T>,
+        ws: &WorkingSet<N>,
+        lin: &DiscLinearization<T, N>,
+        tol: &KktTolerances<T>,
+        budget: &mut Budget,
+        counts: &mut RefineCounts,
+    ) -> Result<(usize, Kkt<T>), Outcome> {
+        if !budget.take(plan_tail_cost(N, true)) {
+            return Err(Outcome::Budget);
+        }
+        let slot = self.free();
+        let from = self.plans[self.current];
+        match self
+            .solver
+            .resolve_turned(sp, ws, lin, &from, &mut self.plans[slot], budget)
+        {
+            Ok(()) => {}
+            Err(LqError::OutOfBudget) => return Err(Outcome::Budget),
+            Err(_) => return self.solve_into_free(sp, chain, ws, lin, tol, budget, counts),
+        }
+        counts.resolves += 1;
+        let kkt = kkt::check(sp, chain, ws, &self.plans[slot]);
+        if kkt.feasible(tol) {
+            let j = sp.objective(&self.plans[slot].u, &self.plans[slot].x);
+            if self.best.is_none_or(|(_, b)| j < b) {
+                self.best = Some((slot, j));
+            }
+        }
+        Ok((slot, kkt))
+    }
+
     /// Refines `ws` (and the disc's linearisation `lin`) for at most `rounds` solves:
     /// primal-dual working-set steps (at most [`PRIMAL_DUAL_ROUNDS`]), then dual steps if
     /// those cycle, stall or do not converge.
@@ -205,9 +259,22 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         let mut last_good: Option<WorkingSet<N>> = None;
         self.history = [0; HISTORY];
         let mut used = 0;
+        // Whether this round re-solves a turn on kept factors (as the last round of a previous
+        // call may have decided), and how many in a row have.
+        let mut chord =
+            self.chord_from.take() == Some(self.current) && self.solver.can_resolve(ws, lin);
+        let mut chords = chord as u32;
+        // The last round's KKT residual in tolerances (none yet: any first turn converges).
+        let mut last_residual = T::of(1e30);
         while used < rounds {
             used += 1;
-            let (slot, kkt) = match self.solve_into_free(sp, chain, ws, lin, tol, budget, counts) {
+            let solved = if chord {
+                self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts)
+            } else {
+                chords = 0;
+                self.solve_into_free(sp, chain, ws, lin, tol, budget, counts)
+            };
+            let (slot, kkt) = match solved {
                 Ok(r) => r,
                 Err(Outcome::Stalled) => {
                     // Too much asked at once: back to the last set that solved, and dual steps.
@@ -260,6 +327,18 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 counts.working_set_steps += 1;
                 self.history[used as usize % HISTORY] = ws.fingerprint();
             }
+            // A turn alone is re-solved on the kept factors while that converges.
+            let residual =
+                (self.kkt.primal / tol.primal).max(self.kkt.stationarity / tol.stationarity);
+            let converging = !chord || residual * T::of(CHORD_GAIN) <= last_residual;
+            chord = !changes.any()
+                && turned
+                && converging
+                && chords < CHORDS
+                && self.solver.can_resolve(ws, lin);
+            chords += chord as u32;
+            last_residual = residual;
+            self.chord_from = chord.then_some(self.current);
             if used == PRIMAL_DUAL_ROUNDS && used < rounds {
                 *ws = before;
                 return self.dual_steps(
@@ -300,6 +379,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         counts: &mut RefineCounts,
         mut resolve: bool,
     ) -> Outcome {
+        self.chord_from = None;
         let mut pending: Option<Limit> = None;
         let mut used = 0;
         while used < rounds {

@@ -33,6 +33,13 @@ pub const fn factor_stage_cost(joint: bool, rows: usize) -> Cost {
     }
 }
 
+/// The backward pass's vector part alone over `n` stages of both axes together, on factors
+/// kept from a full pass ([`super::equality_lq::EqualityLq::resolve`]: a turn of the disc's
+/// half-planes; 14/16 of a unit per stage).
+pub const fn resolve_cost(n: usize) -> Cost {
+    Cost(14 * n as u32)
+}
+
 /// The rest of one plan solve over `n` stages: the forward sweeps, the plan's rows and the
 /// complete KKT check, of both axes together (`joint`, 30/16 of a unit per stage) or axis by
 /// axis (23/16).

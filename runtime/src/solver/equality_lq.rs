@@ -162,6 +162,13 @@ struct Stage<T, const S: usize, const M: usize, const P: usize> {
     /// Per combined row index: the final row it became, as a combination of the combined
     /// rows (the stage's own, then the carried ones).
     coef: [[T; P]; P],
+    /// What [`EqualityLq::resolve`] reads: the Cholesky factor L of H, `Z = L⁻¹Eᵀ`, the
+    /// factor L_E of S_E, `G = BᵀPA` and `F = ΠA` (first `pivots` rows).
+    l: [[T; M]; M],
+    z: [[T; M]; M],
+    le: [[T; M]; M],
+    g: [[T; S]; M],
+    f: [[T; S]; M],
 }
 
 impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<T, S, M, P> {
@@ -177,6 +184,11 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<
             carried: 0,
             order: [0; P],
             coef: [[T::ZERO; P]; P],
+            l: [[T::ZERO; M]; M],
+            z: [[T::ZERO; M]; M],
+            le: [[T::ZERO; M]; M],
+            g: [[T::ZERO; S]; M],
+            f: [[T::ZERO; S]; M],
         }
     }
 }
@@ -379,6 +391,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                     }
                 }
                 let le = cholesky(&se, q).ok_or(LqError::NotPositiveDefinite)?;
+                st.le = le;
                 for i in 0..q {
                     let oi = ord[i];
                     f[i] = chain.phi_a(&phi[oi]);
@@ -428,6 +441,10 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 st.ff[m] = -ffc[m][0];
             }
             st.gain = gain;
+            st.l = l;
+            st.z = z;
+            st.g = g;
+            st.f = f;
 
             // The cost-to-go of x_k: P' = AᵀPA − WᵀW + YᵀY (upper triangle, then mirrored),
             // p' = Aᵀp + Gᵀκ + Fᵀn_ν; written where it is kept, then read back as the next
@@ -474,6 +491,101 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             pv = pnext;
         }
         self.gamma0 = carried;
+        Ok(())
+    }
+
+    /// The backward pass's vector part alone, on the factors of the last successful full
+    /// pass: the same Hessians and equality functionals, new linear terms and targets.
+    /// `linear(k, q)` adds the linear stage cost of x_{k+1} to `q`; `targets(k, d)` writes
+    /// stage k's own equalities' targets, in the order [`Self::factor_from`] was given them.
+    /// [`Self::solve`] then runs the forward pass as after a full one. A dependent row whose
+    /// new target no longer cancels is not noticed here (the KKT check of the plan is).
+    pub fn resolve(
+        &mut self,
+        chain: &ChainModel<T>,
+        mut linear: impl FnMut(usize, &mut [T; S]),
+        mut targets: impl FnMut(usize, &mut [T; P]),
+    ) -> Result<(), LqError> {
+        let mut pv = [T::ZERO; S];
+        let mut carried = [T::ZERO; P];
+        for k in (0..N).rev() {
+            linear(k, &mut pv);
+            let st = &mut self.stages[k];
+            // The combined rows' targets (own, then carried), and the final rows' from them.
+            let mut comb = [T::ZERO; P];
+            targets(k, &mut comb);
+            let rows = st.originals + st.carried;
+            comb[st.originals..rows].copy_from_slice(&carried[..st.carried]);
+            let target = |j: usize| {
+                let mut v = T::ZERO;
+                for (c, t) in st.coef[j].iter().zip(&comb).take(rows) {
+                    v += *c * *t;
+                }
+                v
+            };
+            let q = st.pivots;
+            // w = L⁻¹h, h = Bᵀp; y = L_E⁻¹δ, δ = −Zᵀw − e; n_ν = L_E⁻ᵀy.
+            let hv: [T; M] = chain.phi_b(&pv);
+            let mut wv = [[T::ZERO; 1]; M];
+            for m in 0..M {
+                wv[m][0] = hv[m];
+            }
+            solve_lower(&st.l, M, &mut wv);
+            let mut nu_ff = [[T::ZERO; 1]; M];
+            for i in 0..q {
+                let mut zw = T::ZERO;
+                for m in 0..M {
+                    zw += st.z[m][i] * wv[m][0];
+                }
+                nu_ff[i][0] = -zw - target(st.order[i]);
+            }
+            if q > 0 {
+                solve_lower(&st.le, q, &mut nu_ff);
+                solve_upper_t(&st.le, q, &mut nu_ff);
+            }
+            // κ = −L⁻ᵀ(w + Z n_ν).
+            let mut ffc = wv;
+            for m in 0..M {
+                for i in 0..q {
+                    ffc[m][0] += st.z[m][i] * nu_ff[i][0];
+                }
+            }
+            solve_upper_t(&st.l, M, &mut ffc);
+            for m in 0..M {
+                st.ff[m] = -ffc[m][0];
+            }
+            for i in 0..M {
+                st.nu_ff[i] = if i < q { nu_ff[i][0] } else { T::ZERO };
+            }
+            // p' = Aᵀp + Gᵀκ + Fᵀn_ν, and the remainders' targets for stage k − 1.
+            let mut pnext = chain.phi_a(&pv);
+            for a in 0..S {
+                for m in 0..M {
+                    pnext[a] += st.g[m][a] * st.ff[m];
+                }
+                for i in 0..q {
+                    pnext[a] += st.f[i][a] * st.nu_ff[i];
+                }
+            }
+            if !pnext.iter().all(|v| v.is_finite()) {
+                return Err(LqError::NonFinite);
+            }
+            let mut next = [T::ZERO; P];
+            for (r, &i) in st.order[q..q + st.remainders].iter().enumerate() {
+                next[r] = target(i);
+            }
+            carried = next;
+            pv = pnext;
+        }
+        for (e, d) in self
+            .gamma0
+            .list
+            .iter_mut()
+            .zip(carried)
+            .take(self.gamma0.len)
+        {
+            e.d = d;
+        }
         Ok(())
     }
 
@@ -927,6 +1039,88 @@ mod tests {
             assert_eq!(resumed.mu, fresh.mu, "top {top}");
             // And not what the old factors give: the change was seen.
             assert_ne!(resumed.u, lq.u, "top {top}");
+        }
+    }
+
+    #[test]
+    fn resolve_on_kept_factors_equals_a_full_pass_with_the_new_linear_terms_and_targets() {
+        // Dependent-free rows at three stages, one carrying a constraint-to-go down.
+        let cons = |shift: f64| {
+            [
+                (1, row(0, [0.0, 1.0, 0.0]), 0.01 + shift),
+                (3, row(1, [1.0, 0.0, 0.0]), 0.02 - shift),
+                (5, row(0, [1.0, 0.0, 0.0]), 0.1 + 2.0 * shift),
+                (5, row(0, [0.0, 1.0, 0.0]), shift),
+                (5, row(0, [0.0, 0.0, 1.0]), 0.0),
+            ]
+        };
+        let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
+        factor_solve(&mut lq, N - 1, &cons(0.0));
+        // The linear terms of q_mat(k) + 0.07 k, and the targets shifted by 0.03.
+        let new = cons(0.03);
+        let tol = Tolerances::for_precision();
+        lq.resolve(
+            &chain(),
+            |k, qv| {
+                let (_, l) = q_mat(k);
+                for i in 0..S {
+                    qv[i] += l[i] + 0.07 * k as f64;
+                }
+            },
+            |k, d| {
+                for (j, (_, _, t)) in new.iter().filter(|(s, _, _)| *s == k).enumerate() {
+                    d[j] = *t;
+                }
+            },
+        )
+        .unwrap();
+        lq.solve(&chain(), &[0.1, -0.2, 0.3, 0.05, 0.01, -0.02], &tol)
+            .unwrap();
+        let mut fresh = EqualityLq::<f64, N, S, M, 6>::default();
+        fresh
+            .factor(
+                &chain(),
+                &[0.02, 0.05],
+                &tol,
+                |k, qm, qv| {
+                    let (q, l) = q_mat(k);
+                    for i in 0..S {
+                        for j in 0..S {
+                            qm[i][j] += q[i][j];
+                        }
+                        qv[i] += l[i] + 0.07 * k as f64;
+                    }
+                },
+                |k, list| {
+                    new.iter()
+                        .filter(|(s, _, _)| *s == k)
+                        .all(|(_, phi, d)| list.push(Equality { phi: *phi, d: *d }))
+                },
+            )
+            .unwrap();
+        fresh
+            .solve(&chain(), &[0.1, -0.2, 0.3, 0.05, 0.01, -0.02], &tol)
+            .unwrap();
+        let close = |a: &[f64], b: &[f64]| {
+            let scale = b.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-12 * scale)
+        };
+        assert!(
+            close(lq.u.as_flattened(), fresh.u.as_flattened()),
+            "{:?}\n{:?}",
+            lq.u,
+            fresh.u
+        );
+        assert!(close(lq.x.as_flattened(), fresh.x.as_flattened()));
+        assert!(
+            close(lq.mu.as_flattened(), fresh.mu.as_flattened()),
+            "{:?}\n{:?}",
+            lq.mu,
+            fresh.mu
+        );
+        // The targets held: each row meets its new target.
+        for (k, phi, d) in new {
+            assert!((dot(&phi, &lq.x[k]) - d).abs() < 1e-12, "stage {k}");
         }
     }
 }

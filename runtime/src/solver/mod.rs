@@ -3,13 +3,15 @@
 //! One step, from the measured state and the previewed references ([`Solver::step`]):
 //!
 //! 1. **candidates** for the optimal working set: the previous step's, shifted by one stage
-//!    (the empty set on a cold step), and the explicit table's ([`crate::table`]) when that
+//!    with its disc half-planes extrapolated along the circle (the empty set on a cold step),
+//!    and the explicit table's ([`crate::table`]) when that
 //!    one is not optimal and [`Settings::table`] says so; the refinement goes on from the
 //!    nearer of the two;
 //! 2. **the exact plan** of a candidate ([`plan`]: an equality-constrained LQ problem solved by
 //!    a Riccati recursion with stage-wise elimination, [`equality_lq`]), accepted only on the
 //!    complete KKT check ([`kkt`]);
-//! 3. **refinement** of a wrong candidate by primal-dual working-set steps ([`active_set`]);
+//! 3. **refinement** of a wrong candidate by primal-dual working-set steps ([`active_set`]),
+//!    a round that only turns the disc's half-planes re-solved on the kept factors;
 //! 4. **fallback**: ADMM ([`admm`]) from the best plan so far, its working set refined at
 //!    iterations 1, 2, 4, …, 32 and at its convergence;
 //! 5. a **work budget** ([`budget`]): when it runs out, the best feasible plan found (or the
@@ -236,6 +238,11 @@ pub struct Solver<'a, T, const N: usize> {
     admm: Admm<'a, T, N>,
     ws: WorkingSet<N>,
     lin: DiscLinearization<T, N>,
+    /// The held disc stages and linearisation accepted one step before `ws` and `lin`, if
+    /// that step came right before (what [`DiscLinearization::extrapolated`] turns from).
+    before: Option<([bool; N], DiscLinearization<T, N>)>,
+    /// Whether this step accepted an optimal working set.
+    accepted: bool,
     planned: bool,
     source: Source,
     last_command: [[T; NU]; AXES],
@@ -259,6 +266,8 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             admm: Admm::new(problem, settings.admm, settings.soft_tilt_rate),
             ws: WorkingSet::empty(),
             lin: DiscLinearization::default(),
+            before: None,
+            accepted: false,
             planned: false,
             source: Source::Last,
             last_command: [[T::ZERO; NU]; AXES],
@@ -315,6 +324,8 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
     /// Forgets the warm start: the next step starts cold.
     pub fn reset(&mut self) {
         self.planned = false;
+        self.accepted = false;
+        self.before = None;
     }
 
     /// One step. Never panics, never allocates.
@@ -345,6 +356,9 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             stats.budget_exhausted = true;
         }
         self.refinement.start_step();
+        // What the next step extrapolates from, if this one accepts a working set.
+        let consecutive = core::mem::replace(&mut self.accepted, false);
+        let previous = (self.ws.disc, self.lin);
         let mut solved = None;
         if self.settings.mode == Mode::Hybrid {
             solved = self.candidates(&sp, &mut budget, &mut stats);
@@ -353,6 +367,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             solved = self.admm_path(&sp, &mut budget, &mut stats);
         }
         stats.work = budget.used();
+        self.before = (self.accepted && consecutive).then_some(previous);
         let status = match solved {
             Some(status) => status,
             None => {
@@ -398,7 +413,15 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         stats: &mut StepStats,
     ) -> Option<StepStatus> {
         let (mut ws, mut lin) = if self.planned {
-            (self.ws.shifted(), self.lin.shifted())
+            let lin = match &self.before {
+                Some((held_before, before)) => {
+                    let noise = self.settings.kkt.stationarity;
+                    self.lin
+                        .extrapolated(&self.ws.disc, before, held_before, noise)
+                }
+                None => self.lin.shifted(),
+            };
+            (self.ws.shifted(), lin)
         } else {
             (WorkingSet::empty(), DiscLinearization::default())
         };
@@ -613,6 +636,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
     fn accept(&mut self, ws: WorkingSet<N>, lin: DiscLinearization<T, N>) -> StepStatus {
         self.ws = ws;
         self.lin = lin;
+        self.accepted = true;
         self.source = Source::Last;
         StepStatus::Solved
     }
@@ -622,6 +646,8 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
     fn fault(&mut self, x0: &[[T; NX]; AXES], mut stats: StepStats) -> StepOutput<T> {
         stats.path = Path::Fault;
         self.planned = false;
+        self.accepted = false;
+        self.before = None;
         let finite_state = x0.iter().flatten().all(|v| v.is_finite());
         let command = if finite_state {
             safe_command::limit(

@@ -6,9 +6,13 @@
 //! stage replaced by its supporting half-plane `n_k·s_brk,k = R`. The stage cost then also
 //! carries the circle's curvature in the Lagrangian, `½ κ_k (t_k·s_brk,k)²` with the tangent
 //! `t_k` and `κ_k = ν_k/|s̄_k|` at the point s̄_k the half-plane was taken at, so that
-//! turning the half-planes to the new point is a Newton (SQP) step on `|s_brk| = R`.
+//! turning the half-planes to the new point is a Newton (SQP) step on `|s_brk| = R`. A turn
+//! alone (the same working set) can be re-solved on the kept two-axis factors
+//! ([`PlanSolver::resolve_turned`]: a chord step, the backward pass's vector part only), and
+//! a new step starts from half-planes extrapolated along the circle
+//! ([`DiscLinearization::extrapolated`]).
 
-use super::budget::{factor_stage_cost, Budget};
+use super::budget::{factor_stage_cost, resolve_cost, Budget};
 use super::dense::ChainModel;
 use super::equality_lq::{Equalities, Equality, EqualityLq, LqError, Tolerances};
 use super::stage_problem::{StageProblem, DISC, OMEGA};
@@ -126,7 +130,64 @@ impl<T: Real, const N: usize> DiscLinearization<T, N> {
         }
         out
     }
+
+    /// The linearisation one sample later, each half-plane turned on by the angle its braking
+    /// point turned over the last sample: braking points that slide along the circle keep
+    /// sliding, so the first solve of a step starts nearer the circle's new points than
+    /// [`Self::shifted`] does. `held` are this linearisation's held stages, `before` and
+    /// `held_before` the previous sample's; a stage turns only where both samples held it
+    /// (elsewhere its normal is [`Self::shifted`]'s), and the stages past the last such one
+    /// turn by its angle. A turn whose sine is at most `noise` (what the KKT check cannot
+    /// resolve: its stationarity tolerance) is rounding, which extrapolation would only
+    /// amplify, and is not taken.
+    pub fn extrapolated(
+        &self,
+        held: &[bool; N],
+        before: &Self,
+        held_before: &[bool; N],
+        noise: T,
+    ) -> Self {
+        let mut out = self.shifted();
+        // The last turn seen, as (cos, sin); none yet.
+        let mut turn: Option<(T, T)> = None;
+        for k in 0..N.saturating_sub(1) {
+            // Stage k of the next sample is stage k + 1 of this one and k + 2 of the one before.
+            if k + 2 < N && held[k + 1] && held_before[k + 2] {
+                let (a, b) = (before.normal[k + 2], self.normal[k + 1]);
+                let (c, s) = (a[0] * b[0] + a[1] * b[1], a[0] * b[1] - a[1] * b[0]);
+                turn = (s.abs() > noise).then_some((c, s));
+            } else if k + 2 < N {
+                turn = None;
+            }
+            if let (Some((c, s)), true) = (turn, held[k + 1]) {
+                let b = self.normal[k + 1];
+                let n = [c * b[0] - s * b[1], s * b[0] + c * b[1]];
+                let norm = (n[0] * n[0] + n[1] * n[1]).sqrt();
+                if norm > T::ZERO {
+                    out.normal[k] = [n[0] / norm, n[1] / norm];
+                }
+            }
+        }
+        if N >= 3 && held[N - 1] && held[N - 2] {
+            // The new last stage: on along the circle as the last two stages turned.
+            let (a, b) = (out.normal[N - 3], out.normal[N - 2]);
+            let (c, s) = (a[0] * b[0] + a[1] * b[1], a[0] * b[1] - a[1] * b[0]);
+            if s.abs() <= noise {
+                return out;
+            }
+            let n = [c * b[0] - s * b[1], s * b[0] + c * b[1]];
+            let norm = (n[0] * n[0] + n[1] * n[1]).sqrt();
+            if norm > T::ZERO {
+                out.normal[N - 1] = [n[0] / norm, n[1] / norm];
+            }
+        }
+        out
+    }
 }
+
+/// How far a held stage's curvature weight may be from the one the two-axis factors hold for
+/// [`PlanSolver::resolve_turned`], as a fraction of the new one.
+const RESOLVE_KAPPA: f64 = 0.9;
 
 /// The backward-pass stages that plan solves ran, and the equalities those stages held (their
 /// own and the carried ones): what the budget was charged for them.
@@ -176,6 +237,9 @@ pub struct PlanSolver<T, const N: usize> {
     joint: EqualityLq<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES>,
     /// The working set and linearisation the two-axis factors hold, if factored this step.
     joint_factored: Option<(WorkingSet<N>, DiscLinearization<T, N>)>,
+    /// Whether the two-axis factors' feed-forward terms are still those of their own pass
+    /// (not of a [`PlanSolver::resolve_turned`]), so that a pass may resume on them.
+    joint_resumable: bool,
     chain: ChainModel<T>,
     tol: Tolerances<T>,
 }
@@ -188,6 +252,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             axis_factored: [None; AXES],
             joint: EqualityLq::default(),
             joint_factored: None,
+            joint_resumable: false,
             chain,
             tol,
         }
@@ -215,6 +280,9 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         let Some((done, done_lin)) = &self.joint_factored else {
             return N;
         };
+        if !self.joint_resumable {
+            return N;
+        }
         let same = |k: usize| {
             ws.side[0][k] == done.side[0][k]
                 && ws.side[1][k] == done.side[1][k]
@@ -360,6 +428,99 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             )?;
         }
         self.joint_factored = Some((*ws, *lin));
+        self.joint_resumable = true;
+        self.read_joint(sp, ws, plan)
+    }
+
+    /// Whether [`Self::resolve_turned`] can turn the two-axis factors to `lin`: they hold
+    /// working set `ws`, and each held stage's curvature weight is within
+    /// [`RESOLVE_KAPPA`] of `lin`'s (the chord steps converge at the rate of the change
+    /// of the Hessian, which a new curvature weight, as on a newly held stage, makes slow).
+    pub fn can_resolve(&self, ws: &WorkingSet<N>, lin: &DiscLinearization<T, N>) -> bool {
+        let Some((done, held)) = &self.joint_factored else {
+            return false;
+        };
+        let near = T::of(RESOLVE_KAPPA);
+        done == ws
+            && (0..N)
+                .all(|k| !ws.disc[k] || (held.kappa[k] - lin.kappa[k]).abs() <= near * lin.kappa[k])
+    }
+
+    /// The plan of `ws` with the disc's half-planes turned to `lin`, on the two-axis factors
+    /// of the half-planes `n_k`, `κ_k` they hold ([`Self::can_resolve`]): a chord step on the
+    /// circle. What the turn changes enters at the last plan `from` (its braking points σ_k
+    /// and multipliers ν_k) as targets `n_k·σ = R − (n'_k − n_k)·σ_k` and linear terms
+    /// `ν_k (n'_k − n_k) + κ'_k t'_k (t'_k·σ_k) − κ_k t_k (t_k·σ_k)` on σ, so that a plan
+    /// equal to `from` is the solution on `lin` exactly; repeated with turns, the steps
+    /// converge to the circle's solution at a rate of the turn since the factors' half-planes.
+    /// The whole pass is charged to `budget` first ([`resolve_cost`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn resolve_turned(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &WorkingSet<N>,
+        lin: &DiscLinearization<T, N>,
+        from: &Plan<T, N>,
+        plan: &mut Plan<T, N>,
+        budget: &mut Budget,
+    ) -> Result<(), LqError> {
+        let Some((_, held)) = self.joint_factored.filter(|(done, _)| done == ws) else {
+            return Err(LqError::Inconsistent);
+        };
+        if !budget.take(resolve_cost(N)) {
+            return Err(LqError::OutOfBudget);
+        }
+        self.joint_resumable = false;
+        let c = sp.row_vector(DISC);
+        let radius = sp.p.rows[DISC].bound;
+        let tangent = |n: [T; AXES]| [-n[1], n[0]];
+        let dot2 = |a: [T; AXES], b: [T; AXES]| a[0] * b[0] + a[1] * b[1];
+        self.joint.resolve(
+            &self.chain,
+            |k, l| {
+                for ax in 0..AXES {
+                    sp.add_stage_linear(ax, k, ws.side[ax][k][OMEGA], NX * ax, l);
+                }
+                if ws.disc[k] {
+                    let (n, n1) = (held.normal[k], lin.normal[k]);
+                    let (t, t1) = (tangent(n), tangent(n1));
+                    let s = from.braking_point(k);
+                    let (a, a1) = (held.kappa[k] * dot2(t, s), lin.kappa[k] * dot2(t1, s));
+                    let nu = from.nu[k];
+                    for ax in 0..AXES {
+                        let g = nu * (n1[ax] - n[ax]) + a1 * t1[ax] - a * t[ax];
+                        for i in 0..NX {
+                            l[NX * ax + i] += g * c[i];
+                        }
+                    }
+                }
+            },
+            |k, d| {
+                let mut j = 0;
+                for ax in 0..AXES {
+                    for (_, target) in held_box_rows(sp, &ws.side[ax][k]) {
+                        d[j] = target;
+                        j += 1;
+                    }
+                }
+                if ws.disc[k] {
+                    let (n, n1) = (held.normal[k], lin.normal[k]);
+                    let turn = [n1[0] - n[0], n1[1] - n[1]];
+                    d[j] = radius - dot2(turn, from.braking_point(k));
+                }
+            },
+        )?;
+        self.read_joint(sp, ws, plan)
+    }
+
+    /// The forward pass of the two-axis factors, read into `plan`.
+    fn read_joint(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &WorkingSet<N>,
+        plan: &mut Plan<T, N>,
+    ) -> Result<(), LqError> {
+        let lq = &mut self.joint;
         let x0: [T; JOINT_X] = core::array::from_fn(|i| sp.x0[i / NX][i % NX]);
         lq.solve(&self.chain, &x0, &self.tol)?;
         for k in 0..N {
@@ -383,6 +544,21 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
     }
 }
 
+/// The held hard box rows of one axis and stage, in the order the solves hold them, with
+/// their targets (the bound on the side held).
+fn held_box_rows<'a, T: Real, const N: usize>(
+    sp: &'a StageProblem<'_, '_, T, N>,
+    side: &'a [i8; ROWS],
+) -> impl Iterator<Item = (usize, T)> + 'a {
+    side.iter()
+        .enumerate()
+        .filter(|&(r, &sd)| sd != 0 && sp.is_hard_box(r))
+        .map(|(r, &sd)| {
+            let b = sp.p.rows[r].bound;
+            (r, if sd > 0 { b } else { -b })
+        })
+}
+
 /// Pushes the held hard box rows of one axis and stage (functionals at state offset `o`);
 /// false if the list is full.
 fn push_rows<T: Real, const N: usize, const S: usize, const P: usize>(
@@ -391,18 +567,56 @@ fn push_rows<T: Real, const N: usize, const S: usize, const P: usize>(
     o: usize,
     list: &mut Equalities<T, S, P>,
 ) -> bool {
-    for (r, &sd) in side.iter().enumerate() {
-        if sd == 0 || !sp.is_hard_box(r) {
-            continue;
-        }
-        let c = sp.row_vector(r);
+    held_box_rows(sp, side).all(|(r, d)| {
         let mut phi = [T::ZERO; S];
-        phi[o..o + NX].copy_from_slice(&c);
-        let b = sp.p.rows[r].bound;
-        let d = if sd > 0 { b } else { -b };
-        if !list.push(Equality { phi, d }) {
-            return false;
+        phi[o..o + NX].copy_from_slice(&sp.row_vector(r));
+        list.push(Equality { phi, d })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Half-planes at points on a circle whose angle is `a + b·k + c·t` at stage k, sample t.
+    fn sliding(t: f64, held: &[bool; 6]) -> DiscLinearization<f64, 6> {
+        let mut lin = DiscLinearization::default();
+        for (k, _) in held.iter().enumerate().filter(|(_, h)| **h) {
+            let phi = 0.3 + 0.02 * k as f64 + 0.005 * t;
+            assert!(lin.take_at(k, [0.5 * phi.cos(), 0.5 * phi.sin()], 1.0));
         }
+        lin
     }
-    true
+
+    #[test]
+    fn extrapolated_half_planes_keep_sliding_along_the_circle() {
+        let held = [true; 6];
+        let (before, now) = (sliding(0.0, &held), sliding(1.0, &held));
+        let next = sliding(2.0, &held);
+        let predicted = now.extrapolated(&held, &before, &held, 1e-8);
+        for k in 0..6 {
+            for i in 0..2 {
+                assert!(
+                    (predicted.normal[k][i] - next.normal[k][i]).abs() < 1e-12,
+                    "stage {k}: {:?} vs {:?}",
+                    predicted.normal[k],
+                    next.normal[k]
+                );
+            }
+        }
+        // Shifting alone misses by the turn of one sample.
+        let shifted = now.shifted();
+        assert!((shifted.normal[2][1] - next.normal[2][1]).abs() > 1e-3);
+        // Where the stage was not held one sample before, nothing is extrapolated there.
+        let mut held_before = held;
+        held_before[3] = false;
+        let partial = now.extrapolated(&held, &before, &held_before, 1e-8);
+        // A turn below the noise level is not taken.
+        assert_eq!(
+            now.extrapolated(&held, &before, &held, 0.1).normal,
+            shifted.normal
+        );
+        assert_eq!(partial.normal[1], shifted.normal[1]);
+        assert!((partial.normal[0][1] - next.normal[0][1]).abs() < 1e-12);
+    }
 }

@@ -109,6 +109,27 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
         let (w_s, w_t) = self.washout[ax];
         q[o][o] += w_s;
         q[o + 3][o + 3] += w_t;
+        if self.soft && soft_side != 0 {
+            let c = self.row_vector(OMEGA);
+            let w = self.w_delta();
+            for i in 0..NX {
+                for j in 0..NX {
+                    q[o + i][o + j] += w * c[i] * c[j];
+                }
+            }
+        }
+        self.add_stage_linear(ax, k, soft_side, o, l);
+    }
+
+    /// Adds the linear part alone of [`Self::add_stage_cost`] to `l`.
+    pub fn add_stage_linear<const S: usize>(
+        &self,
+        ax: usize,
+        k: usize,
+        soft_side: i8,
+        o: usize,
+        l: &mut [T; S],
+    ) {
         for out in self.p.outputs.iter().filter(|o| o.weight != T::ZERO) {
             let wr = out.weight * self.reference(ax, out.target, k);
             for (li, ci) in l[o..o + NX].iter_mut().zip(&out.c) {
@@ -125,9 +146,6 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
                 -self.p.rows[OMEGA].bound
             };
             for i in 0..NX {
-                for j in 0..NX {
-                    q[o + i][o + j] += w * c[i] * c[j];
-                }
                 l[o + i] -= w * target * c[i];
             }
         }
