@@ -382,14 +382,21 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         self.chord_from = None;
         let mut pending: Option<Limit> = None;
         let mut used = 0;
+        // Whether the next re-solve is a turn alone, on kept factors.
+        let mut chord = false;
         while used < rounds {
             if resolve {
                 used += 1;
-                let (slot, kkt) =
-                    match self.solve_into_free(sp, chain, ws, lin, tol, budget, counts) {
-                        Ok(r) => r,
-                        Err(e) => return e,
-                    };
+                let solved = if chord {
+                    self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts)
+                } else {
+                    self.solve_into_free(sp, chain, ws, lin, tol, budget, counts)
+                };
+                chord = false;
+                let (slot, kkt) = match solved {
+                    Ok(r) => r,
+                    Err(e) => return e,
+                };
                 self.current = slot;
                 self.kkt = kkt;
                 self.record(ws, false, true);
@@ -433,6 +440,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                         if !turned && *ws == before {
                             return Outcome::Stalled;
                         }
+                        chord = *ws == before && self.solver.can_resolve(ws, lin);
                         resolve = true;
                         continue;
                     }
