@@ -158,6 +158,27 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             .unwrap_or((self.current + 1) % 3)
     }
 
+    /// The KKT residuals of the plan in buffer `slot` (of `ws`), which becomes the best plan
+    /// of the step if it is feasible and the cheapest so far.
+    fn check(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        chain: &ChainModel<T>,
+        ws: &WorkingSet<N>,
+        slot: usize,
+        tol: &KktTolerances<T>,
+    ) -> Kkt<T> {
+        let plan = &self.plans[slot];
+        let kkt = kkt::check(sp, chain, ws, plan);
+        if kkt.feasible(tol) {
+            let j = sp.objective(&plan.u, &plan.x);
+            if self.best.is_none_or(|(_, b)| j < b) {
+                self.best = Some((slot, j));
+            }
+        }
+        kkt
+    }
+
     /// Solves `ws` into a free buffer (charged to the budget) and checks it; `Ok(buffer)`,
     /// or why not.
     #[allow(clippy::too_many_arguments)]
@@ -193,14 +214,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 return Err(Outcome::Stalled);
             }
         }
-        let kkt = kkt::check(sp, chain, ws, &self.plans[slot]);
-        if kkt.feasible(tol) {
-            let j = sp.objective(&self.plans[slot].u, &self.plans[slot].x);
-            if self.best.is_none_or(|(_, b)| j < b) {
-                self.best = Some((slot, j));
-            }
-        }
-        Ok((slot, kkt))
+        Ok((slot, self.check(sp, chain, ws, slot, tol)))
     }
 
     /// Re-solves `ws` turned to `lin` on the kept two-axis factors from the current plan
@@ -221,24 +235,15 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             return Err(Outcome::Budget);
         }
         let slot = self.free();
-        let from = self.plans[self.current];
-        match self
-            .solver
-            .resolve_turned(sp, ws, lin, &from, &mut self.plans[slot], budget)
-        {
+        // `free` never returns the current buffer: the last plan is read beside the new one.
+        let (from, plan) = two_plans(&mut self.plans, self.current, slot);
+        match self.solver.resolve_turned(sp, ws, lin, from, plan, budget) {
             Ok(()) => {}
             Err(LqError::OutOfBudget) => return Err(Outcome::Budget),
             Err(_) => return self.solve_into_free(sp, chain, ws, lin, tol, budget, counts),
         }
         counts.resolves += 1;
-        let kkt = kkt::check(sp, chain, ws, &self.plans[slot]);
-        if kkt.feasible(tol) {
-            let j = sp.objective(&self.plans[slot].u, &self.plans[slot].x);
-            if self.best.is_none_or(|(_, b)| j < b) {
-                self.best = Some((slot, j));
-            }
-        }
-        Ok((slot, kkt))
+        Ok((slot, self.check(sp, chain, ws, slot, tol)))
     }
 
     /// Refines `ws` (and the disc's linearisation `lin`) for at most `rounds` solves:
@@ -516,6 +521,21 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             }
         }
         Outcome::Stalled
+    }
+}
+
+/// Buffer `from` to read and buffer `to` to write, `from != to`.
+fn two_plans<T, const N: usize>(
+    plans: &mut [Plan<T, N>; 3],
+    from: usize,
+    to: usize,
+) -> (&Plan<T, N>, &mut Plan<T, N>) {
+    if from < to {
+        let (low, high) = plans.split_at_mut(to);
+        (&low[from], &mut high[0])
+    } else {
+        let (low, high) = plans.split_at_mut(from);
+        (&high[0], &mut low[to])
     }
 }
 

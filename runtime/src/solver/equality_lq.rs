@@ -838,7 +838,7 @@ mod tests {
         let r = [0.02, 0.05];
         let x0 = [0.1, -0.2, 0.3, 0.05, 0.01, -0.02];
         let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
-        factor_solve(&mut lq, N - 1, cons);
+        factor_solve(&mut lq, N - 1, cons, 0.0);
 
         // The dense KKT system over U = (u_0, …, u_{N−1}).
         let nu = M * N;
@@ -975,11 +975,13 @@ mod tests {
         assert_eq!(bad, Err(LqError::Inconsistent));
     }
 
-    /// Factors `cons` from stage `top` down (the rest kept from the last pass) and solves.
+    /// Factors `cons` from stage `top` down (the rest kept from the last pass) and solves,
+    /// with the linear cost terms of `q_mat` plus `shift`·k at stage k.
     fn factor_solve(
         lq: &mut EqualityLq<f64, N, S, M, 6>,
         top: usize,
         cons: &[(usize, [f64; S], f64)],
+        shift: f64,
     ) {
         let tol = Tolerances::for_precision();
         lq.factor_from(
@@ -993,7 +995,7 @@ mod tests {
                     for j in 0..S {
                         qm[i][j] += q[i][j];
                     }
-                    qv[i] += l[i];
+                    qv[i] += l[i] + shift * k as f64;
                 }
             },
             |k, list| {
@@ -1018,7 +1020,7 @@ mod tests {
             (5, row(0, [0.0, 0.0, 1.0]), 0.0),
         ];
         let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
-        factor_solve(&mut lq, N - 1, &base);
+        factor_solve(&mut lq, N - 1, &base, 0.0);
         // A pass cannot resume below a stage that hands a constraint-to-go down.
         assert_eq!(lq.restart_stage(4), 5);
         assert_eq!(lq.restart_stage(2), 2);
@@ -1031,9 +1033,9 @@ mod tests {
             let mut changed = base.to_vec();
             changed.push(extra);
             let mut resumed = lq.clone();
-            factor_solve(&mut resumed, top, &changed);
+            factor_solve(&mut resumed, top, &changed, 0.0);
             let mut fresh = EqualityLq::<f64, N, S, M, 6>::default();
-            factor_solve(&mut fresh, N - 1, &changed);
+            factor_solve(&mut fresh, N - 1, &changed, 0.0);
             assert_eq!(resumed.u, fresh.u, "top {top}");
             assert_eq!(resumed.x, fresh.x, "top {top}");
             assert_eq!(resumed.mu, fresh.mu, "top {top}");
@@ -1055,7 +1057,7 @@ mod tests {
             ]
         };
         let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
-        factor_solve(&mut lq, N - 1, &cons(0.0));
+        factor_solve(&mut lq, N - 1, &cons(0.0), 0.0);
         // The linear terms of q_mat(k) + 0.07 k, and the targets shifted by 0.03.
         let new = cons(0.03);
         let tol = Tolerances::for_precision();
@@ -1077,30 +1079,7 @@ mod tests {
         lq.solve(&chain(), &[0.1, -0.2, 0.3, 0.05, 0.01, -0.02], &tol)
             .unwrap();
         let mut fresh = EqualityLq::<f64, N, S, M, 6>::default();
-        fresh
-            .factor(
-                &chain(),
-                &[0.02, 0.05],
-                &tol,
-                |k, qm, qv| {
-                    let (q, l) = q_mat(k);
-                    for i in 0..S {
-                        for j in 0..S {
-                            qm[i][j] += q[i][j];
-                        }
-                        qv[i] += l[i] + 0.07 * k as f64;
-                    }
-                },
-                |k, list| {
-                    new.iter()
-                        .filter(|(s, _, _)| *s == k)
-                        .all(|(_, phi, d)| list.push(Equality { phi: *phi, d: *d }))
-                },
-            )
-            .unwrap();
-        fresh
-            .solve(&chain(), &[0.1, -0.2, 0.3, 0.05, 0.01, -0.02], &tol)
-            .unwrap();
+        factor_solve(&mut fresh, N - 1, &new, 0.07);
         let close = |a: &[f64], b: &[f64]| {
             let scale = b.iter().fold(1.0f64, |m, v| m.max(v.abs()));
             a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-12 * scale)
