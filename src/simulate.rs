@@ -13,10 +13,9 @@ use crate::preview::{self, Preview};
 use crate::reference_solver;
 use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
-use mca_codegen::tuning::{SoftMode, SolverMode, TableMode};
+use mca_codegen::tuning::SoftMode;
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
-use mca_runtime::solver::admm::AdmmSettings;
-use mca_runtime::solver::{Mode, Settings, TableUse};
+use mca_runtime::solver::Settings;
 use mca_runtime::StepStatus;
 use std::time::Instant;
 
@@ -231,31 +230,12 @@ pub fn simulate_observed(
 /// The online settings of a run: the tuning's `generated_solver` table (the work budget from
 /// the step deadline) and the run's soft tilt-rate choice.
 pub fn online_settings(cfg: &SimConfig) -> Settings<f64> {
-    let g = &cfg.tuning.generated_solver;
     Settings {
-        mode: match g.mode {
-            SolverMode::Hybrid => Mode::Hybrid,
-            SolverMode::Admm => Mode::Admm,
-        },
-        rounds: g.rounds,
-        table: match g.table {
-            TableMode::Never => TableUse::Never,
-            TableMode::Cold => TableUse::ColdSteps,
-            TableMode::Always => TableUse::Always,
-        },
-        work_budget: g.work_budget(cfg.tuning.deadline_us()),
         soft_tilt_rate: cfg.soft_tilt_rate(),
-        admm: AdmmSettings {
-            eps_prim: g.eps_prim,
-            eps_dual_abs: g.eps_dual_abs,
-            eps_dual_rel: g.eps_dual_rel,
-            max_iter: g.max_iter,
-            check_every: g.check_every,
-            alpha: g.alpha,
-            adapt_rho: true,
-        },
-        refine_admm: g.polish,
-        ..Settings::default()
+        ..cfg
+            .tuning
+            .generated_solver
+            .settings(cfg.tuning.deadline_us())
     }
 }
 

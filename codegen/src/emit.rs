@@ -391,6 +391,64 @@ fn table_items(
     Ok((tokens, blob))
 }
 
+/// Source of `tuned_settings()`: the runtime [`mca_runtime::Settings`] that `settings` holds
+/// (normally [`crate::tuning::GeneratedSolver::settings`] of the tuning file), in `float_type_of`,
+/// with the runtime's defaults for the tolerances (which follow the float type). Formatted,
+/// for a crate that embeds the solvers without the generator at run time.
+pub fn settings_source(
+    settings: &mca_runtime::Settings<f64>,
+    float_type_of: FloatType,
+) -> Result<String, EmitError> {
+    FLOAT.with(|f| f.set(float_type_of));
+    let ty = float_type();
+    let mode = match settings.mode {
+        mca_runtime::Mode::Hybrid => quote!(Hybrid),
+        mca_runtime::Mode::Admm => quote!(Admm),
+    };
+    let table = match settings.table {
+        mca_runtime::TableUse::Never => quote!(Never),
+        mca_runtime::TableUse::ColdSteps => quote!(ColdSteps),
+        mca_runtime::TableUse::Always => quote!(Always),
+    };
+    let a = &settings.admm;
+    let rounds = Literal::u32_unsuffixed(settings.rounds);
+    let work_budget = Literal::u32_unsuffixed(settings.work_budget);
+    let max_iter = Literal::u32_unsuffixed(a.max_iter);
+    let check_every = Literal::u32_unsuffixed(a.check_every);
+    let (soft, refine, adapt) = (settings.soft_tilt_rate, settings.refine_admm, a.adapt_rho);
+    let eps_prim = float(a.eps_prim, "eps_prim")?;
+    let eps_dual_abs = float(a.eps_dual_abs, "eps_dual_abs")?;
+    let eps_dual_rel = float(a.eps_dual_rel, "eps_dual_rel")?;
+    let alpha = float(a.alpha, "alpha")?;
+    let file = quote! {
+        /// The online settings the tuning file asks for (its `[generated_solver]` table, the
+        /// work budget from its step deadline); the KKT and elimination tolerances are the
+        /// runtime's defaults for the float type.
+        pub fn tuned_settings() -> mca_runtime::Settings<#ty> {
+            mca_runtime::Settings {
+                mode: mca_runtime::Mode::#mode,
+                rounds: #rounds,
+                table: mca_runtime::TableUse::#table,
+                work_budget: #work_budget,
+                soft_tilt_rate: #soft,
+                admm: mca_runtime::solver::admm::AdmmSettings {
+                    eps_prim: #eps_prim,
+                    eps_dual_abs: #eps_dual_abs,
+                    eps_dual_rel: #eps_dual_rel,
+                    max_iter: #max_iter,
+                    check_every: #check_every,
+                    alpha: #alpha,
+                    adapt_rho: #adapt,
+                },
+                refine_admm: #refine,
+                ..mca_runtime::Settings::default()
+            }
+        }
+    };
+    let parsed: syn::File = syn::parse2(file).map_err(|e| EmitError::Parse(e.to_string()))?;
+    Ok(prettyplease::unparse(&parsed))
+}
+
 /// Emits every module, the dispatch by (algorithm, horizon), and a header naming the tuning.
 pub fn emit(
     specs: &[ModuleSpec],

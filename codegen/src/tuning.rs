@@ -428,6 +428,38 @@ impl Default for GeneratedSolver {
 }
 
 impl GeneratedSolver {
+    /// The runtime's settings this table asks for: the work budget from a step deadline of
+    /// `deadline_us`, the hard tilt-rate bound (a run sets `soft_tilt_rate` itself), the
+    /// runtime's defaults for what the table does not hold (the KKT and elimination
+    /// tolerances, which follow the float type).
+    pub fn settings(&self, deadline_us: f64) -> mca_runtime::Settings<f64> {
+        let defaults = mca_runtime::Settings::<f64>::default();
+        mca_runtime::Settings {
+            mode: match self.mode {
+                SolverMode::Hybrid => mca_runtime::Mode::Hybrid,
+                SolverMode::Admm => mca_runtime::Mode::Admm,
+            },
+            rounds: self.rounds,
+            table: match self.table {
+                TableMode::Never => mca_runtime::TableUse::Never,
+                TableMode::Cold => mca_runtime::TableUse::ColdSteps,
+                TableMode::Always => mca_runtime::TableUse::Always,
+            },
+            work_budget: self.work_budget(deadline_us),
+            admm: mca_runtime::solver::admm::AdmmSettings {
+                eps_prim: self.eps_prim,
+                eps_dual_abs: self.eps_dual_abs,
+                eps_dual_rel: self.eps_dual_rel,
+                max_iter: self.max_iter,
+                check_every: self.check_every,
+                alpha: self.alpha,
+                adapt_rho: true,
+            },
+            refine_admm: self.polish,
+            ..defaults
+        }
+    }
+
     /// The work budget per step for a deadline of `deadline_us`, in work units.
     pub fn work_budget(&self, deadline_us: f64) -> u32 {
         let units = deadline_us * self.budget_share * self.units_per_us;
