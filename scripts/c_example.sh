@@ -6,6 +6,7 @@
 #   target/c/allocates             the harness's control: a program that allocates (exits 3)
 # Usage: scripts/c_example.sh   (then e.g. target/c/step_loop fs 40 1500 0 1)
 # CC overrides the compiler (default cc); installs gcc from Debian when there is none.
+# The examples link the f64 library built from this tree's tuning file.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,8 +17,13 @@ if ! command -v "$CC" >/dev/null; then
     $SUDO apt-get install -y gcc >/dev/null 2>&1 \
         || { $SUDO apt-get update >/dev/null && $SUDO apt-get install -y gcc >/dev/null; }
 fi
-cargo build --release --quiet -p mca-capi
-lib=target/release/libmca_capi.a
+# MCA_CAPI_LIB names a libmca_capi.a built already (the tests pass the one cargo test built
+# beside them, which a separate `cargo build -p mca-capi` would build again).
+lib=${MCA_CAPI_LIB:-}
+if [ -z "$lib" ]; then
+    cargo build --release --quiet -p mca-capi
+    lib=target/release/libmca_capi.a
+fi
 # What the Rust standard library in the staticlib links against (rustc --print
 # native-static-libs on Linux).
 native="-lgcc_s -lutil -lrt -lpthread -lm -ldl -lc"

@@ -25,10 +25,17 @@ fn programs() -> PathBuf {
     static BUILT: OnceLock<PathBuf> = OnceLock::new();
     BUILT
         .get_or_init(|| {
-            let status = Command::new("bash")
-                .arg(root().join("scripts/c_example.sh"))
-                .status()
-                .expect("scripts/c_example.sh runs");
+            let mut script = Command::new("bash");
+            script.arg(root().join("scripts/c_example.sh"));
+            // The staticlib cargo built for this test sits beside the test binary.
+            let beside = std::env::current_exe()
+                .ok()
+                .and_then(|exe| Some(exe.parent()?.join("libmca_capi.a")))
+                .filter(|lib| lib.exists());
+            if let Some(lib) = beside {
+                script.env("MCA_CAPI_LIB", lib);
+            }
+            let status = script.status().expect("scripts/c_example.sh runs");
             assert!(status.success(), "scripts/c_example.sh failed");
             root().join("target/c")
         })
