@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs what building mca needs beyond Rust: Debian's cmake, for the bundled C sources of
-# OSQP 0.6 (the comparison solver of `mca bench`). Source it: it also exports
+# Installs what the tests build beyond Rust: Debian's cmake, for the bundled C sources of
+# OSQP 0.6 (the comparison solver of `mca bench`, the `osqp` feature, which scripts/test.sh
+# enables; the product itself needs no C toolchain). Source it: it also exports
 # CMAKE_POLICY_VERSION_MINIMUM, which CMake 4 needs for OSQP's old minimum version.
 if ! command -v cargo >/dev/null; then
     echo "mca: cargo not found: install Rust with rustup first (https://rustup.rs)" >&2

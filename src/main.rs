@@ -140,8 +140,9 @@ enum Command {
         #[arg(long, default_value_t = 10)]
         steps: usize,
     },
-    /// Per-step solve times of the generated solver, Clarabel and OSQP on the same QP
-    /// sequences, with accuracy and ratios; prints a Markdown table.
+    /// Per-step solve times of the generated solver, Clarabel and (built with the `osqp`
+    /// feature) OSQP on the same QP sequences, with accuracy and ratios; prints a Markdown
+    /// table.
     Bench {
         /// Scenarios (step, multisine, slalom or drive CSVs), comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "step,multisine,slalom")]

@@ -234,3 +234,41 @@ fn simulate_runs_the_classical_washout_with_the_same_files() {
         1 + summary["steps"].as_u64().unwrap() as usize
     );
 }
+
+#[test]
+fn bench_compares_every_solver_it_was_built_with() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mca"))
+        .args([
+            "bench",
+            "--scenario",
+            "step",
+            "--horizon",
+            "25",
+            "--max-steps",
+            "20",
+        ])
+        .args(["--out", dir.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).unwrap();
+    for solver in ["hybrid", "admm+refine", "admm", "clarabel"] {
+        assert!(
+            table.contains(&format!("| {solver} |")),
+            "no {solver} row:\n{table}"
+        );
+    }
+    // OSQP's rows exactly when the binary has the `osqp` feature (scripts/test.sh enables it).
+    assert_eq!(
+        table.contains("| osqp |"),
+        cfg!(feature = "osqp"),
+        "{table}"
+    );
+    let md = std::fs::read_to_string(dir.path().join("bench.md")).unwrap();
+    assert!(md.contains("| hybrid |"));
+}
