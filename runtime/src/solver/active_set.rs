@@ -6,7 +6,7 @@
 //! half-planes to the new braking points (a Newton step on the circle). A step that asks
 //! for an infeasible set is retried from the last set that solved, one change at a time; so
 //! is a set seen before (a cycle). A round that only turns the half-planes is re-solved on
-//! the kept factors while that converges ([`CHORDS`], [`CHORD_GAIN`]). Every round is charged
+//! the kept factors while that converges (`CHORDS`, `CHORD_GAIN`). Every round is charged
 //! to the step's [`Budget`].
 
 use super::budget::{plan_tail_cost, Budget};
@@ -247,7 +247,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     }
 
     /// Refines `ws` (and the disc's linearisation `lin`) for at most `rounds` solves:
-    /// primal-dual working-set steps (at most [`PRIMAL_DUAL_ROUNDS`]), then dual steps if
+    /// primal-dual working-set steps (at most `PRIMAL_DUAL_ROUNDS`), then dual steps if
     /// those cycle, stall or do not converge.
     #[allow(clippy::too_many_arguments)]
     pub fn refine(

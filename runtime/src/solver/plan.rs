@@ -434,7 +434,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
 
     /// Whether [`Self::resolve_turned`] can turn the two-axis factors to `lin`: they hold
     /// working set `ws`, and each held stage's curvature weight is within
-    /// [`RESOLVE_KAPPA`] of `lin`'s (the chord steps converge at the rate of the change
+    /// `RESOLVE_KAPPA` of `lin`'s (the chord steps converge at the rate of the change
     /// of the Hessian, which a new curvature weight, as on a newly held stage, makes slow).
     pub fn can_resolve(&self, ws: &WorkingSet<N>, lin: &DiscLinearization<T, N>) -> bool {
         let Some((done, held)) = &self.joint_factored else {
