@@ -6,27 +6,26 @@
 //! online model and step status in [`mca_runtime`].
 #![warn(missing_docs)]
 
-pub mod actuator;
-pub mod bench;
+// The folders by role, in the order data flows: drive → references → step → plant →
+// closed loop (trace, metrics) → perception → study; `live` runs the same step on a socket.
 pub mod classical;
+pub mod closed_loop;
 pub mod drive;
-pub mod emulator;
-pub mod export;
-pub mod hexapod;
 pub mod live;
-pub mod metrics;
-pub mod online;
+pub mod perception;
 pub mod plant;
-pub mod preview;
-pub mod reference_solver;
-pub mod report;
-pub mod scale;
+pub mod reference;
 pub mod scenario;
-pub mod simulate;
-pub mod spectrum;
-pub mod split;
-pub mod trace;
-pub mod vestibular;
+pub mod solver;
+pub mod study;
+
+// The modules' paths from before the folders, kept for the tools and scripts that name them.
+pub use closed_loop::{metrics, simulate, trace};
+pub use perception::vestibular;
+pub use plant::{actuator, emulator, hexapod};
+pub use reference::{preview, scale, spectrum, split};
+pub use solver::{online, reference_solver};
+pub use study::{bench, export, report};
 
 pub use mca_codegen::filter;
 pub use mca_codegen::{Algorithm, Formulation, Tuning};

@@ -2,6 +2,12 @@
 //!
 //! [`ModelPlant`] is the MPC's own model integrated exactly (jerk held over each sample), with
 //! the exact tilt part of the specific force, G = g·sin θ (the MPC linearises it to g·θ).
+//! The hexapod emulator (`emulator`) adds a six-leg platform (`hexapod`) with actuator
+//! dynamics (`actuator`).
+
+pub mod actuator;
+pub mod emulator;
+pub mod hexapod;
 
 use mca_runtime::{Chain, ChainState, GRAVITY};
 

@@ -9,7 +9,7 @@ use std::sync::Once;
 
 /// The font every figure's text is drawn in (DejaVu Sans 2.37, Bitstream Vera licence,
 /// `assets/fonts/LICENSE-DejaVu.txt`).
-const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 
 /// The family name the figures ask for.
 const FAMILY: &str = "sans-serif";

@@ -1,0 +1,3 @@
+//! What a driver perceives of the platform's motion: the vestibular models (`vestibular`).
+
+pub mod vestibular;

@@ -1,0 +1,6 @@
+//! The study: the paper's report with its figures (`report`), the solver benchmark
+//! (`bench`) and the QP export for outside solvers (`export`).
+
+pub mod bench;
+pub mod export;
+pub mod report;
