@@ -4,9 +4,10 @@
 //! (DESIGN.md); the total is `√(rmse_long² + rmse_lat²)`, which reproduces the paper's
 //! horizon table (e.g. 0.0295 and 0.1037 give 0.1078).
 
+use super::config::SimConfig;
+use super::step_record::TraceRow;
 use crate::plant::AxisOutput;
 use crate::scenario::Drive;
-use crate::simulate::{SimConfig, TraceRow};
 use mca_codegen::{braking, Tuning};
 use serde::Serialize;
 use std::collections::BTreeMap;

@@ -8,169 +8,23 @@
 use crate::emulator::{ActuatorUse, EmulatorParams, EmulatorPlant};
 use crate::metrics::{self, Summary};
 use crate::online::OnlineSolver;
-use crate::plant::{AxisOutput, ModelPlant, Plant};
+use crate::plant::{ModelPlant, Plant};
 use crate::preview::{self, Preview};
 use crate::reference_solver;
 use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
-use mca_codegen::tuning::SoftMode;
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use mca_runtime::solver::Settings;
 use mca_runtime::StepStatus;
 use std::time::Instant;
 
-/// Which solver runs the steps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SolverKind {
-    /// The generated horizon-specific solver.
-    Generated,
-    /// Clarabel on every step.
-    Reference,
-}
-
-impl SolverKind {
-    /// CLI name.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            SolverKind::Generated => "generated",
-            SolverKind::Reference => "reference",
-        }
-    }
-}
-
-/// Which plant the loop runs on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PlantKind {
-    /// The MPC's own triple-integrator model (with exact g·sin θ).
-    Model,
-    /// The hexapod emulator.
-    Emulator,
-}
-
-impl PlantKind {
-    /// CLI name.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            PlantKind::Model => "model",
-            PlantKind::Emulator => "emulator",
-        }
-    }
-}
-
-/// Which motion cueing algorithm drives the platform.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Cueing {
-    /// The MPC (`SimConfig::algorithm` says which formulation, `solver` which solver).
-    #[default]
-    Mpc,
-    /// The classical washout filter (`crate::classical`), the tuning's `[classical]`.
-    Classical,
-}
-
-/// Everything a closed-loop run needs besides the drive.
-#[derive(Clone, Debug)]
-pub struct SimConfig {
-    /// Tuning.
-    pub tuning: Tuning,
-    /// The MPC, or the classical washout.
-    pub cueing: Cueing,
-    /// Algorithm.
-    pub algorithm: Algorithm,
-    /// Horizon N, steps.
-    pub horizon: usize,
-    /// Solver.
-    pub solver: SolverKind,
-    /// Plant.
-    pub plant: PlantKind,
-    /// Scaling factor k; `None` takes the tuning's, else the scenario's default.
-    pub scale: Option<f64>,
-    /// Stop after this many steps (the whole drive when `None`).
-    pub max_steps: Option<usize>,
-    /// Soft tilt-rate bound: `Some` overrides the tuning's `soft_tilt_rate.mode`.
-    pub soft_tilt_rate: Option<bool>,
-    /// Whether the drive is known in advance ([`Preview::Known`], the paper's setting) or
-    /// not ([`Preview::None`]: causal split, hold predictor, and the running scale unless
-    /// `scale` is given).
-    pub preview: Preview,
-    /// Each step solved this many times from the same state; its time is the least
-    /// (DESIGN.md's timing repeats). 1 by default.
-    pub timing_repeats: usize,
-}
-
-impl SimConfig {
-    /// A run of `algorithm` at horizon N on the reference path and the model plant, with the
-    /// paper's tuning and the scenario's scale, over the whole drive.
-    pub fn reference(algorithm: Algorithm, horizon: usize) -> Self {
-        Self {
-            tuning: Tuning::default(),
-            cueing: Cueing::Mpc,
-            algorithm,
-            horizon,
-            solver: SolverKind::Reference,
-            plant: PlantKind::Model,
-            scale: None,
-            max_steps: None,
-            soft_tilt_rate: None,
-            preview: Preview::Known,
-            timing_repeats: 1,
-        }
-    }
-
-    /// The algorithm's name in `summary.json`: `fs`, `benchmark` or `classical`.
-    pub fn algorithm_name(&self) -> &'static str {
-        match self.cueing {
-            Cueing::Mpc => self.algorithm.as_str(),
-            Cueing::Classical => "classical",
-        }
-    }
-
-    /// The solver's name in `summary.json` (`none` for the classical washout).
-    pub fn solver_name(&self) -> &'static str {
-        match self.cueing {
-            Cueing::Mpc => self.solver.as_str(),
-            Cueing::Classical => "none",
-        }
-    }
-
-    /// Whether the tilt-rate bound is soft in this run: the override, else the tuning's mode
-    /// (`auto`: soft exactly when the plant is the emulator).
-    pub fn soft_tilt_rate(&self) -> bool {
-        self.soft_tilt_rate
-            .unwrap_or(match self.tuning.soft_tilt_rate.mode {
-                SoftMode::On => true,
-                SoftMode::Off => false,
-                SoftMode::Auto => self.plant == PlantKind::Emulator,
-            })
-    }
-}
+pub use super::config::{Cueing, PlantKind, SimConfig, SolverKind};
+pub use super::step_record::TraceRow;
 
 /// A feature the requested configuration needs is not in this build.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct NotAvailable(pub String);
-
-/// One step of the loop, as written to `trace.csv`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TraceRow {
-    /// Time, s.
-    pub t: f64,
-    /// References per axis `(f̂, â, Ĝ)`, m/s².
-    pub reference: [(f64, f64, f64); 2],
-    /// Plant output per axis at `t` (before this step's input acts).
-    pub plant: [AxisOutput; 2],
-    /// Applied input per axis `[j (m/s³), j_ang (rad/s³)]` over [t, t + dt).
-    pub input: [[f64; 2]; 2],
-    /// Wall-clock time of the solve, µs.
-    pub solve_time_us: f64,
-    /// Solver iterations.
-    pub iterations: u32,
-    /// Step status.
-    pub status: StepStatus,
-    /// Largest tilt-rate slack δ in the step's solution, rad/s.
-    pub max_slack: f64,
-    /// What the generated solver did (`None` on the reference path).
-    pub stats: Option<mca_runtime::StepStats>,
-}
 
 /// Result of a run.
 #[derive(Clone, Debug)]

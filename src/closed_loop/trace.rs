@@ -1,7 +1,7 @@
 //! Writing `trace.csv` and `summary.json` (DESIGN.md's interfaces).
 
+use super::step_record::TraceRow;
 use crate::metrics::Summary;
-use crate::simulate::TraceRow;
 use std::io::Write;
 use std::path::Path;
 

@@ -21,7 +21,7 @@
 //! vehicle does not pitch or roll (the drives carry no rotation), so every rotation the
 //! simulator's driver perceives is a false cue.
 
-use crate::simulate::TraceRow;
+use crate::closed_loop::step_record::TraceRow;
 use serde::Serialize;
 
 /// A continuous-time transfer function `num(s) / den(s)`, coefficients from the highest power
