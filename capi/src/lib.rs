@@ -82,10 +82,9 @@ pub unsafe extern "C" fn mca_solver_at(index: usize, out: *mut McaSolverInfo) ->
     let Some(&(name, horizon)) = generated::GENERATED.get(index) else {
         return McaResult::OutOfRange;
     };
-    let algorithm = match name {
-        "fs" => McaAlgorithm::Fs,
-        _ => McaAlgorithm::Benchmark,
-    } as u32;
+    let Some(algorithm) = workspace::algorithm_code(name) else {
+        return McaResult::UnknownSolver;
+    };
     // SAFETY: forwarded from the caller.
     unsafe { mca_solver_info(algorithm, horizon, out) }
 }

@@ -50,6 +50,15 @@ pub fn algorithm_name(code: u32) -> Option<&'static str> {
     }
 }
 
+/// The algorithm code of a generator's name (the inverse of [`algorithm_name`]).
+pub fn algorithm_code(name: &str) -> Option<u32> {
+    match name {
+        "fs" => Some(McaAlgorithm::Fs as u32),
+        "benchmark" => Some(McaAlgorithm::Benchmark as u32),
+        _ => None,
+    }
+}
+
 /// Runs `visitor` on the generated solver of (`algorithm`, `horizon`), if this build has it.
 pub fn with_solver<V: WithHorizon<McaReal>>(
     algorithm: u32,

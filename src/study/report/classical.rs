@@ -3,7 +3,10 @@
 //! emulator too).
 
 use super::plot::{self, colors, Panel, Series};
-use super::{alg_name, f4, markdown, write_csv, Find, ReportError, ALGORITHMS, MAIN_HORIZON};
+use super::{
+    alg_name, f4, markdown, perceived_series, series_of, write_csv, Find, ReportError, ALGORITHMS,
+    MAIN_HORIZON,
+};
 use crate::metrics::Summary;
 use crate::scenario::Drive;
 use crate::simulate::SimResult;
@@ -198,10 +201,6 @@ pub fn section(
     Ok(())
 }
 
-fn series_of(r: &SimResult, f: impl Fn(&crate::simulate::TraceRow) -> f64) -> Vec<(f64, f64)> {
-    r.trace.iter().map(|row| (row.t, f(row))).collect()
-}
-
 fn figure(
     path: &Path,
     name: &str,
@@ -214,12 +213,7 @@ fn figure(
     let axis = ["longitudinal", "lateral"][ax];
     let oto = Otolith::default().transfer_function().tustin(dt);
     let perceived = |r: &SimResult, pick: &dyn Fn(&crate::simulate::TraceRow) -> f64| {
-        let x: Vec<f64> = r.trace.iter().map(pick).collect();
-        r.trace
-            .iter()
-            .zip(oto.apply(&x))
-            .map(|(row, v)| (row.t, v))
-            .collect()
+        perceived_series(&oto, r, pick)
     };
     let three = |pick: &dyn Fn(&crate::simulate::TraceRow) -> f64| {
         vec![

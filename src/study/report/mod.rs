@@ -446,8 +446,26 @@ fn header(md: &mut String, s: &StudySettings, runs: usize, secs: f64) {
 }
 
 /// The (t, value) points of a trace quantity.
-fn series_of(r: &SimResult, f: impl Fn(&simulate::TraceRow) -> f64) -> Vec<(f64, f64)> {
-    r.trace.iter().map(|row| (row.t, f(row))).collect()
+/// `(t, pick(row))` over a run's trace.
+pub(super) fn series_of(
+    r: &SimResult,
+    pick: impl Fn(&simulate::TraceRow) -> f64,
+) -> Vec<(f64, f64)> {
+    r.trace.iter().map(|row| (row.t, pick(row))).collect()
+}
+
+/// `(t, perceived)`: `pick` over a run's trace through the otolith model `oto`.
+pub(super) fn perceived_series(
+    oto: &crate::vestibular::Discrete,
+    r: &SimResult,
+    pick: &dyn Fn(&simulate::TraceRow) -> f64,
+) -> Vec<(f64, f64)> {
+    let x: Vec<f64> = r.trace.iter().map(pick).collect();
+    r.trace
+        .iter()
+        .zip(oto.apply(&x))
+        .map(|(row, v)| (row.t, v))
+        .collect()
 }
 
 fn scenario_figure(
@@ -467,11 +485,8 @@ fn scenario_figure(
     let omega_lim = 3.0;
     let limit = |r: &SimResult, v: f64| vec![(r.trace[0].t, v), (r.trace[r.trace.len() - 1].t, v)];
     let oto = Otolith::default().transfer_function().tustin(dt);
-    let perceived = |r: &SimResult, pick: &dyn Fn(&simulate::TraceRow) -> f64| {
-        let x: Vec<f64> = r.trace.iter().map(pick).collect();
-        let y = oto.apply(&x);
-        r.trace.iter().zip(y).map(|(row, v)| (row.t, v)).collect()
-    };
+    let perceived =
+        |r: &SimResult, pick: &dyn Fn(&simulate::TraceRow) -> f64| perceived_series(&oto, r, pick);
     let t = "t [s]";
     let panels = vec![
         Panel::new(
