@@ -45,7 +45,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     let mut csv = std::env::var("CSV").ok().map(|p| {
         let mut f = std::io::BufWriter::new(std::fs::File::create(p).unwrap());
         use std::io::Write;
-        writeln!(f, "step,us,work,solves,joint_solves,axis_stages,axis_rows,joint_stages,joint_rows,admm_iterations,path").unwrap();
+        writeln!(f, "step,us,work,solves,joint_solves,axis_stages,axis_rows,joint_stages,joint_rows,admm_iterations,path,resolves").unwrap();
         f
     });
     if std::env::var("MODE").is_ok_and(|m| m == "admm") {
@@ -98,7 +98,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
             let c = step.stats.refine;
             writeln!(
                 csv,
-                "{i},{:.2},{},{},{},{},{},{},{},{},{:?}",
+                "{i},{:.2},{},{},{},{},{},{},{},{},{:?},{}",
                 times.last().unwrap(),
                 step.stats.work,
                 c.solves,
@@ -108,7 +108,8 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
                 c.factored.joint_stages,
                 c.factored.joint_rows,
                 step.stats.admm_iterations,
-                step.stats.path
+                step.stats.path,
+                c.resolves
             )
             .unwrap();
         }

@@ -280,3 +280,26 @@ fn a_state_the_disc_cannot_hold_next_step_is_infeasible_whatever_the_boxes() {
     assert_eq!(out.status, StepStatus::Infeasible);
     assert!(out.command.iter().flatten().all(|v| v.is_finite()));
 }
+
+#[test]
+fn a_problem_that_does_not_fit_the_solver_is_refused_with_its_reason() {
+    use mca_runtime::ProblemError;
+    let form = Formulation::new(&tuning(), Algorithm::FrequencySplitting, 5);
+    let data = ProblemData::build(&form, &KktSettings::default()).expect("problem data");
+    let p = data.problem();
+    assert_eq!(p.check(5), Ok(()));
+    assert_eq!(
+        p.check(6),
+        Err(ProblemError::Horizon {
+            problem: 5,
+            solver: 6
+        })
+    );
+    // The kernels skip the products with A's diagonal ones: any other chain is refused.
+    for (i, j, v) in [(1, 1, 0.999), (2, 1, 1e-3), (0, 0, 2.0)] {
+        let mut bent = p;
+        bent.chain_a[i][j] = v;
+        assert_eq!(bent.check(5), Err(ProblemError::ChainShape), "a[{i}][{j}]");
+        assert!(Solver::<f64, 5>::new(bent, Settings::default()).is_err());
+    }
+}

@@ -135,7 +135,8 @@ pub struct Problem<'a, T> {
     pub n: usize,
     /// Sample time, s.
     pub dt: T,
-    /// Chain transition matrix A (row major), the exact zero-order-hold triple integrator.
+    /// Chain transition matrix A (row major), the exact zero-order-hold triple integrator:
+    /// unit upper triangular, which the solver's kernels rely on.
     pub chain_a: [[T; 3]; 3],
     /// Chain input vector B.
     pub chain_b: [T; 3],
@@ -190,6 +191,8 @@ pub enum ProblemError {
     },
     /// An explicit table's slices do not fit each other or the horizon.
     Table,
+    /// `chain_a` is not unit upper triangular (ones on the diagonal, zeros below).
+    ChainShape,
 }
 
 impl core::fmt::Display for ProblemError {
@@ -205,6 +208,12 @@ impl core::fmt::Display for ProblemError {
                 write!(f, "factors hold {found} values, expected {expected}")
             }
             ProblemError::Table => write!(f, "the explicit table does not fit the problem"),
+            ProblemError::ChainShape => {
+                write!(
+                    f,
+                    "chain_a is not unit upper triangular (a triple integrator)"
+                )
+            }
         }
     }
 }
@@ -222,6 +231,11 @@ impl<T: Real> Problem<'_, T> {
                 problem: self.n,
                 solver: n,
             });
+        }
+        let a = &self.chain_a;
+        let unit = (0..3).all(|i| a[i][i] == T::ONE && (0..i).all(|j| a[i][j] == T::ZERO));
+        if !unit {
+            return Err(ProblemError::ChainShape);
         }
         let tilt = [Row::Omega, Row::Theta, Row::ThetaBrk];
         for (i, spec) in self.rows.iter().enumerate() {

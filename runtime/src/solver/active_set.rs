@@ -169,7 +169,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         tol: &KktTolerances<T>,
     ) -> Kkt<T> {
         let plan = &self.plans[slot];
-        let kkt = kkt::check(sp, chain, ws, plan);
+        let kkt = kkt::check(sp, chain, ws, plan, tol);
         if kkt.feasible(tol) {
             let j = sp.objective(&plan.u, &plan.x);
             if self.best.is_none_or(|(_, b)| j < b) {

@@ -3,16 +3,18 @@
 //! chains' block-diagonal transition matrix `A` and input matrix `B`.
 //!
 //! A block state is a stack of triple integrators ("chains"): chain m holds states
-//! `3m..3m+3` and is driven by input m, so `A = diag(A_c, …)` with the chain's upper-triangular
-//! `A_c`, and column m of `B` is the chain's `b` in rows `3m..3m+3`. The products below use
-//! that structure instead of dense matrices.
+//! `3m..3m+3` and is driven by input m, so `A = diag(A_c, …)` with the chain's unit
+//! upper-triangular `A_c` (the exact integrator: ones on the diagonal, which
+//! [`Problem::check`](crate::problem::Problem::check) requires), and column m of `B` is the
+//! chain's `b` in rows `3m..3m+3`. The products below use that structure instead of dense
+//! matrices: no product with a diagonal one, which is exact, so skipping it changes no bit.
 
 use crate::real::Real;
 
-/// The chain's transition matrix `A_c` (upper triangular) and input vector `b`.
+/// The chain's transition matrix `A_c` (unit upper triangular) and input vector `b`.
 #[derive(Clone, Copy, Debug)]
 pub struct ChainModel<T> {
-    /// `A_c`, row major.
+    /// `A_c`, row major; the kernels read only its strictly upper part.
     pub a: [[T; 3]; 3],
     /// `b`.
     pub b: [T; 3],
@@ -26,9 +28,9 @@ impl<T: Real> ChainModel<T> {
         let mut out = [T::ZERO; S];
         for c in 0..S / 3 {
             let o = 3 * c;
-            out[o] = a[0][0] * x[o] + a[0][1] * x[o + 1] + a[0][2] * x[o + 2];
-            out[o + 1] = a[1][1] * x[o + 1] + a[1][2] * x[o + 2];
-            out[o + 2] = a[2][2] * x[o + 2];
+            out[o] = x[o] + a[0][1] * x[o + 1] + a[0][2] * x[o + 2];
+            out[o + 1] = x[o + 1] + a[1][2] * x[o + 2];
+            out[o + 2] = x[o + 2];
         }
         out
     }
@@ -52,9 +54,9 @@ impl<T: Real> ChainModel<T> {
         let mut out = [T::ZERO; S];
         for c in 0..S / 3 {
             let o = 3 * c;
-            out[o] = phi[o] * a[0][0];
-            out[o + 1] = phi[o] * a[0][1] + phi[o + 1] * a[1][1];
-            out[o + 2] = phi[o] * a[0][2] + phi[o + 1] * a[1][2] + phi[o + 2] * a[2][2];
+            out[o] = phi[o];
+            out[o + 1] = phi[o] * a[0][1] + phi[o + 1];
+            out[o + 2] = phi[o] * a[0][2] + phi[o + 1] * a[1][2] + phi[o + 2];
         }
         out
     }
@@ -118,14 +120,12 @@ impl<T: Real> ChainModel<T> {
         let a = &self.a;
         for c in 0..S / 3 {
             let o = 3 * c;
-            for j in o..S {
-                out[o][j] = a[0][0] * x[o][j];
-            }
+            out[o][o..].copy_from_slice(&x[o][o..]);
             for j in o + 1..S {
-                out[o + 1][j] = a[0][1] * x[o][j] + a[1][1] * x[o + 1][j];
+                out[o + 1][j] = a[0][1] * x[o][j] + x[o + 1][j];
             }
             for j in o + 2..S {
-                out[o + 2][j] = a[0][2] * x[o][j] + a[1][2] * x[o + 1][j] + a[2][2] * x[o + 2][j];
+                out[o + 2][j] = a[0][2] * x[o][j] + a[1][2] * x[o + 1][j] + x[o + 2][j];
             }
         }
     }
@@ -133,7 +133,7 @@ impl<T: Real> ChainModel<T> {
 
 /// The Cholesky factor L (lower triangular, `L Lᵀ = H`) of the leading `n×n` block of a
 /// symmetric positive definite matrix; `None` if that block is not positive definite.
-#[inline]
+#[inline(always)]
 pub fn cholesky<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[T; M]; M]> {
     let mut l = [[T::ZERO; M]; M];
     for i in 0..n {
@@ -156,7 +156,7 @@ pub fn cholesky<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[
 }
 
 /// `X ← L⁻¹ X` for the leading `n` rows (forward substitution, L lower triangular).
-#[inline]
+#[inline(always)]
 pub fn solve_lower<T: Real, const M: usize, const S: usize>(
     l: &[[T; M]; M],
     n: usize,
@@ -178,7 +178,7 @@ pub fn solve_lower<T: Real, const M: usize, const S: usize>(
 }
 
 /// `X ← L⁻ᵀ X` for the leading `n` rows (back substitution with Lᵀ).
-#[inline]
+#[inline(always)]
 pub fn solve_upper_t<T: Real, const M: usize, const S: usize>(
     l: &[[T; M]; M],
     n: usize,

@@ -330,34 +330,32 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             let ord = elim.order;
 
             // The stage problem: H = R + BᵀPB = L Lᵀ, G = BᵀPA, h = Bᵀp; with W = L⁻¹G and
-            // w = L⁻¹h, GᵀH⁻¹G = WᵀW.
-            let pb: [[T; M]; S] = chain.p_b(&pm);
+            // w = L⁻¹h, GᵀH⁻¹G = WᵀW. Row m of BᵀP combines three rows of P (symmetric), so
+            // it is built row-wise, and G, H and the stage's factors are written where they
+            // are kept.
+            let b = &chain.b;
             let mut h = [[T::ZERO; M]; M];
-            let mut g = [[T::ZERO; S]; M];
             for m in 0..M {
-                let mut col = [T::ZERO; S];
-                for (c, row) in col.iter_mut().zip(&pb) {
-                    *c = row[m];
+                let (r0, r1, r2) = (&pm[3 * m], &pm[3 * m + 1], &pm[3 * m + 2]);
+                let mut btp = [T::ZERO; S];
+                for j in 0..S {
+                    btp[j] = b[0] * r0[j] + b[1] * r1[j] + b[2] * r2[j];
                 }
-                h[m] = chain.phi_b(&col);
+                h[m] = chain.phi_b(&btp);
                 h[m][m] += r[m];
-                g[m] = chain.phi_a(&col);
+                st.g[m] = chain.phi_a(&btp);
             }
             let hv: [T; M] = chain.phi_b(&pv);
             let l = cholesky(&h, M).ok_or(LqError::NotPositiveDefinite)?;
-            let mut w = g;
+            st.l = l;
+            let mut w = st.g;
             solve_lower(&l, M, &mut w);
-            let mut wv = [hv];
             // w = L⁻¹h, as a one-column system.
-            let mut hcol = [[T::ZERO; 1]; M];
+            let mut wv = [[T::ZERO; 1]; M];
             for m in 0..M {
-                hcol[m][0] = wv[0][m];
+                wv[m][0] = hv[m];
             }
-            solve_lower(&l, M, &mut hcol);
-            for m in 0..M {
-                wv[0][m] = hcol[m][0];
-            }
-            let st = &mut self.stages[k];
+            solve_lower(&l, M, &mut wv);
             st.pivots = elim.pivots;
             st.remainders = elim.remainders;
             st.originals = originals;
@@ -366,25 +364,23 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             let q = elim.pivots;
             // Pivots E u = e − F x with orthonormal E rows: Z = L⁻¹Eᵀ, S_E = ZᵀZ = L_E L_Eᵀ,
             // D = F − ZᵀW, δ = −Zᵀw − e, Y = L_E⁻¹D, y = L_E⁻¹δ, N_ν = L_E⁻ᵀY, n_ν = L_E⁻ᵀy.
-            let mut f = [[T::ZERO; S]; M];
+            // Only the first q rows of F, N_ν, n_ν and columns of Z are read later.
             let mut y = [[T::ZERO; S]; M];
-            let mut yv = [[T::ZERO; 1]; M];
-            let mut z = [[T::ZERO; M]; M]; // Z (M×q), column i = L⁻¹ e_i
             if q > 0 {
-                let mut et = [[T::ZERO; M]; M];
+                let mut z = [[T::ZERO; M]; M]; // Z (M×q), column i = L⁻¹ e_i
                 for i in 0..q {
                     for m in 0..M {
-                        et[m][i] = e[ord[i]][m];
+                        z[m][i] = e[ord[i]][m];
                     }
                 }
-                solve_lower(&l, M, &mut et);
-                z = et;
+                solve_lower(&l, M, &mut z);
+                st.z = z;
                 let mut se = [[T::ZERO; M]; M];
                 for i in 0..q {
                     for j in 0..=i {
                         let mut v = T::ZERO;
-                        for m in 0..M {
-                            v += z[m][i] * z[m][j];
+                        for zm in &z {
+                            v += zm[i] * zm[j];
                         }
                         se[i][j] = v;
                         se[j][i] = v;
@@ -392,86 +388,73 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 }
                 let le = cholesky(&se, q).ok_or(LqError::NotPositiveDefinite)?;
                 st.le = le;
+                let mut yv = [[T::ZERO; 1]; M];
                 for i in 0..q {
                     let oi = ord[i];
-                    f[i] = chain.phi_a(&phi[oi]);
+                    st.f[i] = chain.phi_a(&phi[oi]);
                     let mut zw = T::ZERO;
                     for m in 0..M {
-                        zw += z[m][i] * wv[0][m];
+                        zw += z[m][i] * wv[m][0];
                     }
                     for c in 0..S {
                         let mut v = T::ZERO;
                         for m in 0..M {
                             v += z[m][i] * w[m][c];
                         }
-                        y[i][c] = f[i][c] - v;
+                        y[i][c] = st.f[i][c] - v;
                     }
                     yv[i][0] = -zw - d[oi];
                 }
                 solve_lower(&le, q, &mut y);
                 solve_lower(&le, q, &mut yv);
-                let mut nu_gain = y;
-                let mut nu_ff = yv;
-                solve_upper_t(&le, q, &mut nu_gain);
-                solve_upper_t(&le, q, &mut nu_ff);
-                for i in 0..M {
-                    st.nu_gain[i] = nu_gain[i];
-                    st.nu_ff[i] = nu_ff[i][0];
+                st.nu_gain = y;
+                solve_upper_t(&le, q, &mut st.nu_gain);
+                solve_upper_t(&le, q, &mut yv);
+                for i in 0..q {
+                    st.nu_ff[i] = yv[i][0];
                 }
             }
-            // K = −L⁻ᵀ(W + Z N_ν), κ = −L⁻ᵀ(w + Z n_ν).
-            let mut gain = w;
+            // K = −L⁻ᵀ(W + Z N_ν), κ = −L⁻ᵀ(w + Z n_ν), negated first (exactly: the
+            // substitution is odd in its right-hand side).
             let mut ffc = [[T::ZERO; 1]; M];
             for m in 0..M {
-                ffc[m][0] = wv[0][m];
+                for c in 0..S {
+                    st.gain[m][c] = -w[m][c];
+                }
+                ffc[m][0] = -wv[m][0];
                 for i in 0..q {
-                    let zi = z[m][i];
+                    let zi = st.z[m][i];
                     for c in 0..S {
-                        gain[m][c] += zi * st.nu_gain[i][c];
+                        st.gain[m][c] -= zi * st.nu_gain[i][c];
                     }
-                    ffc[m][0] += zi * st.nu_ff[i];
+                    ffc[m][0] -= zi * st.nu_ff[i];
                 }
             }
-            solve_upper_t(&l, M, &mut gain);
+            solve_upper_t(&l, M, &mut st.gain);
             solve_upper_t(&l, M, &mut ffc);
             for m in 0..M {
-                for c in 0..S {
-                    gain[m][c] = -gain[m][c];
-                }
-                st.ff[m] = -ffc[m][0];
+                st.ff[m] = ffc[m][0];
             }
-            st.gain = gain;
-            st.l = l;
-            st.z = z;
-            st.g = g;
-            st.f = f;
 
             // The cost-to-go of x_k: P' = AᵀPA − WᵀW + YᵀY (upper triangle, then mirrored),
             // p' = Aᵀp + Gᵀκ + Fᵀn_ν; written where it is kept, then read back as the next
             // stage's.
             let to_go = &mut self.to_go[k];
             chain.at_x_upper_into(&chain.p_a(&pm), &mut to_go.p);
-            let next = &mut to_go.p;
-            for a in 0..S {
-                for b in a..S {
-                    let mut v = next[a][b];
-                    for m in 0..M {
-                        v -= w[m][a] * w[m][b];
-                    }
-                    for i in 0..q {
-                        v += y[i][a] * y[i][b];
-                    }
-                    next[a][b] = v;
-                    next[b][a] = v;
-                }
+            match q {
+                0 => downdate_upper::<T, S, M, 0>(&mut to_go.p, &w, &y),
+                1 => downdate_upper::<T, S, M, 1>(&mut to_go.p, &w, &y),
+                2 => downdate_upper::<T, S, M, 2>(&mut to_go.p, &w, &y),
+                3 => downdate_upper::<T, S, M, 3>(&mut to_go.p, &w, &y),
+                _ => downdate_upper::<T, S, M, 4>(&mut to_go.p, &w, &y),
             }
             let mut pnext = chain.phi_a(&pv);
             for a in 0..S {
                 for m in 0..M {
-                    pnext[a] += g[m][a] * st.ff[m];
+                    pnext[a] += st.g[m][a] * st.ff[m];
                 }
                 for i in 0..q {
-                    pnext[a] += f[i][a] * st.nu_ff[i];
+                    pnext[a] += st.f[i][a] * st.nu_ff[i];
                 }
             }
             if !pnext.iter().all(|v| v.is_finite()) {
@@ -645,6 +628,32 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             return Err(LqError::NonFinite);
         }
         Ok(())
+    }
+}
+
+/// `P ← P − WᵀW + YᵀY` on the upper triangle of `P` (`AᵀPA` there), mirrored into the
+/// lower one; Y's first `Q` rows (Q = the stage's pivots, at most M). A constant `Q`, so every
+/// entry's sums are unrolled: a loop over the pivots inside every entry costs more than its
+/// arithmetic at these sizes.
+#[inline(always)]
+fn downdate_upper<T: Real, const S: usize, const M: usize, const Q: usize>(
+    p: &mut [[T; S]; S],
+    w: &[[T; S]; M],
+    y: &[[T; S]; M],
+) {
+    let y = &y[..Q.min(M)];
+    for a in 0..S {
+        for b in a..S {
+            let mut v = p[a][b];
+            for wm in w {
+                v -= wm[a] * wm[b];
+            }
+            for yi in y {
+                v += yi[a] * yi[b];
+            }
+            p[a][b] = v;
+            p[b][a] = v;
+        }
     }
 }
 

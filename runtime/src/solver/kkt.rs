@@ -68,7 +68,8 @@ pub struct Kkt<T> {
     pub primal: T,
     /// Worst wrong-signed multiplier (fraction of the largest multiplier).
     pub dual: T,
-    /// Worst stationarity residual (fraction of its terms' magnitudes).
+    /// Worst stationarity residual (fraction of its terms' magnitudes); infinite where
+    /// [`check`] did not measure it (a free limit crossed or a multiplier wrong-signed).
     pub stationarity: T,
     /// The largest multiplier (the dual scale).
     pub mu_scale: T,
@@ -101,11 +102,17 @@ fn up<T: Real>(m: &mut T, v: T) {
 }
 
 /// Measures the KKT conditions of `plan` for working set `ws`.
+///
+/// Stationarity (the costly part: a costate sweep over the horizon) is measured only where it
+/// can matter: not when a free limit is crossed or a held multiplier has the wrong sign beyond
+/// `tol`, where the plan is rejected and the working-set step changes the set whatever its
+/// value; it is then reported as infinite.
 pub fn check<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
     chain: &ChainModel<T>,
     ws: &WorkingSet<N>,
     plan: &Plan<T, N>,
+    tol: &KktTolerances<T>,
 ) -> Kkt<T> {
     let p = sp.p;
     let mut out = Kkt::default();
@@ -115,10 +122,16 @@ pub fn check<T: Real, const N: usize>(
     let (radius, inv_radius) = (bound[DISC], inv[DISC]);
     // Worst values in each condition's own units, made relative at the end.
     let (mut mu_scale, mut wrong) = (T::ZERO, T::ZERO);
+    // The worst crossing of a free hard limit (the disc or a box row), relative.
+    let mut crossed = T::ZERO;
     for k in 0..N {
         let s = plan.braking_point(k);
         let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
-        up(&mut out.primal, (norm - radius) * inv_radius);
+        let outside = (norm - radius) * inv_radius;
+        up(&mut out.primal, outside);
+        if !ws.disc[k] {
+            up(&mut crossed, outside);
+        }
         if ws.disc[k] {
             let off = (norm - radius).abs() * inv_radius;
             up(&mut out.off_circle, off);
@@ -137,7 +150,9 @@ pub fn check<T: Real, const N: usize>(
                         up(&mut wrong, -signed);
                         (yr - target).abs()
                     } else {
-                        yr.abs() - b
+                        let v = yr.abs() - b;
+                        up(&mut crossed, v * inv[r]);
+                        v
                     }
                 } else if sd != 0 {
                     // Soft ω: the penalty is on where the excess is.
@@ -155,7 +170,11 @@ pub fn check<T: Real, const N: usize>(
     }
     out.mu_scale = mu_scale;
     out.dual = ratio(wrong, mu_scale);
-    out.stationarity = stationarity(sp, chain, ws, plan);
+    out.stationarity = if crossed > tol.primal || out.dual > tol.dual {
+        T::of(f64::INFINITY)
+    } else {
+        stationarity(sp, chain, ws, plan)
+    };
     out
 }
 
