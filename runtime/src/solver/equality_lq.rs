@@ -193,6 +193,181 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<
     }
 }
 
+/// The stage's input block after [`Stage::factor_inputs`]: `W = L⁻¹G` and `w = L⁻¹h`, so
+/// that `GᵀH⁻¹G = WᵀW`.
+struct InputBlock<T, const S: usize, const M: usize> {
+    w: [[T; S]; M],
+    wv: [[T; 1]; M],
+}
+
+impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> {
+    /// The stage problem in the inputs: `H = R + BᵀPB = L Lᵀ`, `G = BᵀPA` (kept), `h = Bᵀp`.
+    /// Row m of `BᵀP` combines three rows of P (symmetric), so it is built row-wise.
+    #[inline(always)]
+    fn factor_inputs(
+        &mut self,
+        chain: &ChainModel<T>,
+        r: &[T; M],
+        pm: &[[T; S]; S],
+        pv: &[T; S],
+    ) -> Result<InputBlock<T, S, M>, LqError> {
+        let b = &chain.b;
+        let mut h = [[T::ZERO; M]; M];
+        for m in 0..M {
+            let (r0, r1, r2) = (&pm[3 * m], &pm[3 * m + 1], &pm[3 * m + 2]);
+            let mut btp = [T::ZERO; S];
+            for j in 0..S {
+                btp[j] = b[0] * r0[j] + b[1] * r1[j] + b[2] * r2[j];
+            }
+            h[m] = chain.phi_b(&btp);
+            h[m][m] += r[m];
+            self.g[m] = chain.phi_a(&btp);
+        }
+        let hv: [T; M] = chain.phi_b(pv);
+        self.l = cholesky(&h, M).ok_or(LqError::NotPositiveDefinite)?;
+        let mut w = self.g;
+        solve_lower(&self.l, M, &mut w);
+        // w = L⁻¹h, as a one-column system.
+        let mut wv = [[T::ZERO; 1]; M];
+        for m in 0..M {
+            wv[m][0] = hv[m];
+        }
+        solve_lower(&self.l, M, &mut wv);
+        Ok(InputBlock { w, wv })
+    }
+
+    /// The pivots `E u = e − F x` (orthonormal E rows, from [`eliminate`]): `Z = L⁻¹Eᵀ`,
+    /// `S_E = ZᵀZ = L_E L_Eᵀ`, `D = F − ZᵀW`, `δ = −Zᵀw − e`, `Y = L_E⁻¹D`, `y = L_E⁻¹δ`, and
+    /// the multipliers' law `N_ν = L_E⁻ᵀY`, `n_ν = L_E⁻ᵀy` (kept). Returns Y (its rows past
+    /// the pivots zero). Only the first `pivots` rows of F, N_ν, n_ν and columns of Z are
+    /// read later.
+    #[inline(always)]
+    fn factor_pivots(
+        &mut self,
+        chain: &ChainModel<T>,
+        inputs: &InputBlock<T, S, M>,
+        e: &[[T; M]; P],
+        phi: &[[T; S]; P],
+        d: &[T; P],
+    ) -> Result<[[T; S]; M], LqError> {
+        let (q, ord) = (self.pivots, self.order);
+        let (w, wv) = (&inputs.w, &inputs.wv);
+        let mut y = [[T::ZERO; S]; M];
+        if q == 0 {
+            return Ok(y);
+        }
+        let mut z = [[T::ZERO; M]; M]; // Z (M×q), column i = L⁻¹ e_i
+        for i in 0..q {
+            for m in 0..M {
+                z[m][i] = e[ord[i]][m];
+            }
+        }
+        solve_lower(&self.l, M, &mut z);
+        self.z = z;
+        let mut se = [[T::ZERO; M]; M];
+        for i in 0..q {
+            for j in 0..=i {
+                let mut v = T::ZERO;
+                for zm in &z {
+                    v += zm[i] * zm[j];
+                }
+                se[i][j] = v;
+                se[j][i] = v;
+            }
+        }
+        self.le = cholesky(&se, q).ok_or(LqError::NotPositiveDefinite)?;
+        let mut yv = [[T::ZERO; 1]; M];
+        for i in 0..q {
+            let oi = ord[i];
+            self.f[i] = chain.phi_a(&phi[oi]);
+            let mut zw = T::ZERO;
+            for m in 0..M {
+                zw += z[m][i] * wv[m][0];
+            }
+            for c in 0..S {
+                let mut v = T::ZERO;
+                for m in 0..M {
+                    v += z[m][i] * w[m][c];
+                }
+                y[i][c] = self.f[i][c] - v;
+            }
+            yv[i][0] = -zw - d[oi];
+        }
+        solve_lower(&self.le, q, &mut y);
+        solve_lower(&self.le, q, &mut yv);
+        self.nu_gain = y;
+        solve_upper_t(&self.le, q, &mut self.nu_gain);
+        solve_upper_t(&self.le, q, &mut yv);
+        for i in 0..q {
+            self.nu_ff[i] = yv[i][0];
+        }
+        Ok(y)
+    }
+
+    /// The input law `u = K x + κ`: `K = −L⁻ᵀ(W + Z N_ν)`, `κ = −L⁻ᵀ(w + Z n_ν)`, negated
+    /// first (exactly: the substitution is odd in its right-hand side).
+    #[inline(always)]
+    fn set_gains(&mut self, inputs: &InputBlock<T, S, M>) {
+        let q = self.pivots;
+        let mut ffc = [[T::ZERO; 1]; M];
+        for m in 0..M {
+            for c in 0..S {
+                self.gain[m][c] = -inputs.w[m][c];
+            }
+            ffc[m][0] = -inputs.wv[m][0];
+            for i in 0..q {
+                let zi = self.z[m][i];
+                for c in 0..S {
+                    self.gain[m][c] -= zi * self.nu_gain[i][c];
+                }
+                ffc[m][0] -= zi * self.nu_ff[i];
+            }
+        }
+        solve_upper_t(&self.l, M, &mut self.gain);
+        solve_upper_t(&self.l, M, &mut ffc);
+        for m in 0..M {
+            self.ff[m] = ffc[m][0];
+        }
+    }
+
+    /// The cost-to-go of x_k into `out`: `P' = AᵀPA − WᵀW + YᵀY` (upper triangle, then
+    /// mirrored), `p' = Aᵀp + Gᵀκ + Fᵀn_ν`.
+    #[inline(always)]
+    fn cost_to_go(
+        &self,
+        chain: &ChainModel<T>,
+        pm: &[[T; S]; S],
+        pv: &[T; S],
+        inputs: &InputBlock<T, S, M>,
+        y: &[[T; S]; M],
+        out: &mut CostToGo<T, S>,
+    ) -> Result<(), LqError> {
+        let (q, w) = (self.pivots, &inputs.w);
+        chain.at_x_upper_into(&chain.p_a(pm), &mut out.p);
+        match q {
+            0 => downdate_upper::<T, S, M, 0>(&mut out.p, w, y),
+            1 => downdate_upper::<T, S, M, 1>(&mut out.p, w, y),
+            2 => downdate_upper::<T, S, M, 2>(&mut out.p, w, y),
+            3 => downdate_upper::<T, S, M, 3>(&mut out.p, w, y),
+            _ => downdate_upper::<T, S, M, 4>(&mut out.p, w, y),
+        }
+        let mut pnext = chain.phi_a(pv);
+        for a in 0..S {
+            for m in 0..M {
+                pnext[a] += self.g[m][a] * self.ff[m];
+            }
+            for i in 0..q {
+                pnext[a] += self.f[i][a] * self.nu_ff[i];
+            }
+        }
+        if !pnext.iter().all(|v| v.is_finite()) {
+            return Err(LqError::NonFinite);
+        }
+        out.pv = pnext;
+        Ok(())
+    }
+}
+
 /// The cost-to-go of x_k that stage k hands to stage k − 1, kept so that a backward pass can
 /// resume at stage k − 1 when only the stages before k changed.
 #[derive(Clone, Copy, Debug)]
@@ -327,151 +502,27 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             let st = &mut self.stages[k];
             let elim =
                 eliminate::<T, S, M, P>(chain, &mut phi, &mut d, &mut e, &mut st.coef, p, tol)?;
-            let ord = elim.order;
-
-            // The stage problem: H = R + BᵀPB = L Lᵀ, G = BᵀPA, h = Bᵀp; with W = L⁻¹G and
-            // w = L⁻¹h, GᵀH⁻¹G = WᵀW. Row m of BᵀP combines three rows of P (symmetric), so
-            // it is built row-wise, and G, H and the stage's factors are written where they
-            // are kept.
-            let b = &chain.b;
-            let mut h = [[T::ZERO; M]; M];
-            for m in 0..M {
-                let (r0, r1, r2) = (&pm[3 * m], &pm[3 * m + 1], &pm[3 * m + 2]);
-                let mut btp = [T::ZERO; S];
-                for j in 0..S {
-                    btp[j] = b[0] * r0[j] + b[1] * r1[j] + b[2] * r2[j];
-                }
-                h[m] = chain.phi_b(&btp);
-                h[m][m] += r[m];
-                st.g[m] = chain.phi_a(&btp);
-            }
-            let hv: [T; M] = chain.phi_b(&pv);
-            let l = cholesky(&h, M).ok_or(LqError::NotPositiveDefinite)?;
-            st.l = l;
-            let mut w = st.g;
-            solve_lower(&l, M, &mut w);
-            // w = L⁻¹h, as a one-column system.
-            let mut wv = [[T::ZERO; 1]; M];
-            for m in 0..M {
-                wv[m][0] = hv[m];
-            }
-            solve_lower(&l, M, &mut wv);
             st.pivots = elim.pivots;
             st.remainders = elim.remainders;
             st.originals = originals;
             st.carried = carried.len();
-            st.order = ord;
-            let q = elim.pivots;
-            // Pivots E u = e − F x with orthonormal E rows: Z = L⁻¹Eᵀ, S_E = ZᵀZ = L_E L_Eᵀ,
-            // D = F − ZᵀW, δ = −Zᵀw − e, Y = L_E⁻¹D, y = L_E⁻¹δ, N_ν = L_E⁻ᵀY, n_ν = L_E⁻ᵀy.
-            // Only the first q rows of F, N_ν, n_ν and columns of Z are read later.
-            let mut y = [[T::ZERO; S]; M];
-            if q > 0 {
-                let mut z = [[T::ZERO; M]; M]; // Z (M×q), column i = L⁻¹ e_i
-                for i in 0..q {
-                    for m in 0..M {
-                        z[m][i] = e[ord[i]][m];
-                    }
-                }
-                solve_lower(&l, M, &mut z);
-                st.z = z;
-                let mut se = [[T::ZERO; M]; M];
-                for i in 0..q {
-                    for j in 0..=i {
-                        let mut v = T::ZERO;
-                        for zm in &z {
-                            v += zm[i] * zm[j];
-                        }
-                        se[i][j] = v;
-                        se[j][i] = v;
-                    }
-                }
-                let le = cholesky(&se, q).ok_or(LqError::NotPositiveDefinite)?;
-                st.le = le;
-                let mut yv = [[T::ZERO; 1]; M];
-                for i in 0..q {
-                    let oi = ord[i];
-                    st.f[i] = chain.phi_a(&phi[oi]);
-                    let mut zw = T::ZERO;
-                    for m in 0..M {
-                        zw += z[m][i] * wv[m][0];
-                    }
-                    for c in 0..S {
-                        let mut v = T::ZERO;
-                        for m in 0..M {
-                            v += z[m][i] * w[m][c];
-                        }
-                        y[i][c] = st.f[i][c] - v;
-                    }
-                    yv[i][0] = -zw - d[oi];
-                }
-                solve_lower(&le, q, &mut y);
-                solve_lower(&le, q, &mut yv);
-                st.nu_gain = y;
-                solve_upper_t(&le, q, &mut st.nu_gain);
-                solve_upper_t(&le, q, &mut yv);
-                for i in 0..q {
-                    st.nu_ff[i] = yv[i][0];
-                }
-            }
-            // K = −L⁻ᵀ(W + Z N_ν), κ = −L⁻ᵀ(w + Z n_ν), negated first (exactly: the
-            // substitution is odd in its right-hand side).
-            let mut ffc = [[T::ZERO; 1]; M];
-            for m in 0..M {
-                for c in 0..S {
-                    st.gain[m][c] = -w[m][c];
-                }
-                ffc[m][0] = -wv[m][0];
-                for i in 0..q {
-                    let zi = st.z[m][i];
-                    for c in 0..S {
-                        st.gain[m][c] -= zi * st.nu_gain[i][c];
-                    }
-                    ffc[m][0] -= zi * st.nu_ff[i];
-                }
-            }
-            solve_upper_t(&l, M, &mut st.gain);
-            solve_upper_t(&l, M, &mut ffc);
-            for m in 0..M {
-                st.ff[m] = ffc[m][0];
-            }
-
-            // The cost-to-go of x_k: P' = AᵀPA − WᵀW + YᵀY (upper triangle, then mirrored),
-            // p' = Aᵀp + Gᵀκ + Fᵀn_ν; written where it is kept, then read back as the next
-            // stage's.
+            st.order = elim.order;
+            let inputs = st.factor_inputs(chain, r, &pm, &pv)?;
+            let y = st.factor_pivots(chain, &inputs, &e, &phi, &d)?;
+            st.set_gains(&inputs);
             let to_go = &mut self.to_go[k];
-            chain.at_x_upper_into(&chain.p_a(&pm), &mut to_go.p);
-            match q {
-                0 => downdate_upper::<T, S, M, 0>(&mut to_go.p, &w, &y),
-                1 => downdate_upper::<T, S, M, 1>(&mut to_go.p, &w, &y),
-                2 => downdate_upper::<T, S, M, 2>(&mut to_go.p, &w, &y),
-                3 => downdate_upper::<T, S, M, 3>(&mut to_go.p, &w, &y),
-                _ => downdate_upper::<T, S, M, 4>(&mut to_go.p, &w, &y),
-            }
-            let mut pnext = chain.phi_a(&pv);
-            for a in 0..S {
-                for m in 0..M {
-                    pnext[a] += st.g[m][a] * st.ff[m];
-                }
-                for i in 0..q {
-                    pnext[a] += st.f[i][a] * st.nu_ff[i];
-                }
-            }
-            if !pnext.iter().all(|v| v.is_finite()) {
-                return Err(LqError::NonFinite);
-            }
+            st.cost_to_go(chain, &pm, &pv, &inputs, &y, to_go)?;
             // The remainders, as constraints on x_k.
             carried.clear();
-            for &i in &ord[q..q + elim.remainders] {
+            for &i in &elim.order[elim.pivots..elim.pivots + elim.remainders] {
                 carried.push(Equality {
                     phi: chain.phi_a(&phi[i]),
                     d: d[i],
                 });
             }
-            to_go.pv = pnext;
             to_go.unconstrained = carried.is_empty();
             pm = to_go.p;
-            pv = pnext;
+            pv = to_go.pv;
         }
         self.gamma0 = carried;
         Ok(())
