@@ -525,6 +525,13 @@ fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
         s.solve_time_median_us,
         a.out.display()
     );
+    if s.input_faults.any() {
+        eprintln!(
+            "warning: {}: input faults: {} (summary.json: input_faults)",
+            s.scenario,
+            s.input_faults.describe()
+        );
+    }
     Ok(())
 }
 

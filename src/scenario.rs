@@ -8,6 +8,7 @@
 //! - any other argument is a drive: a CSV file (the contract of [`crate::drive`]), a CarSim
 //!   text export or a KITTI raw drive folder.
 
+use crate::drive::faults::SampleTiming;
 use crate::drive::{self, DriveError};
 use std::f64::consts::PI;
 use std::path::Path;
@@ -27,6 +28,9 @@ pub struct Drive {
     pub a_lat: Vec<f64>,
     /// The paper's scaling factor for this scenario (1 for drive files).
     pub default_scale: f64,
+    /// How the recording was sampled before resampling: drives read from a file only
+    /// (`None` for the built-in scenarios and generated drives).
+    pub timing: Option<SampleTiming>,
 }
 
 impl Drive {
@@ -79,6 +83,7 @@ pub fn load(spec: &str, dt: f64) -> Result<Drive, ScenarioError> {
         a_long,
         a_lat,
         default_scale: 1.0,
+        timing: Some(SampleTiming::of(&samples.t)),
     })
 }
 
@@ -99,6 +104,7 @@ pub fn builtin(name: &str, dt: f64) -> Option<Drive> {
         a_long,
         a_lat,
         default_scale: scale,
+        timing: None,
     })
 }
 

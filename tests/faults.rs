@@ -2,7 +2,8 @@
 //! known drive. A sensor that freezes for 2 s, one sample of 100 m/s², a drive that ends in
 //! the middle of a manoeuvre, and a 10 Hz recording with jittered timestamps. Whatever the
 //! input, no hard limit and no tilt-rate threshold is exceeded on the model plant, every step
-//! returns a command, and the solver never reports numerical trouble.
+//! returns a command, the solver never reports numerical trouble, and `summary.json`'s
+//! `input_faults` names the drive's fault.
 
 use mca::preview::Preview;
 use mca::scenario::{self, Drive};
@@ -137,5 +138,49 @@ fn no_fault_drive_breaks_a_limit_or_the_solver() {
         if cfg.cueing == Cueing::Classical {
             assert_eq!(s.solver_failures, 0, "{what}: {:?}", s.status_counts);
         }
+        // Every fault is flagged: the held run and the spike only where they were made (the
+        // clean drives have neither, the test below), the cut; the jitter is visible in the
+        // timing. (The 60 s cuts of the city drive end accelerating too, and say so.)
+        let f = &s.input_faults;
+        assert_eq!(
+            f.held_runs,
+            (d.name == "frozen sensor") as usize,
+            "{what}: {f:?}"
+        );
+        assert_eq!(f.spikes, (d.name == "spike") as usize, "{what}: {f:?}");
+        if d.name == "cut short" {
+            assert!(f.ends_accelerating && f.any(), "{what}: {f:?}");
+        }
+        if d.name == "frozen sensor" {
+            assert!((f.held_longest_s - 1.99).abs() < 1e-9, "{what}: {f:?}");
+        }
+        if d.name == "jittered 10 Hz" {
+            let t = f.timing.expect("a file's timing");
+            assert!(t.irregular_intervals > 100, "{what}: {t:?}");
+            // Each time is off by up to 30 ms, so an interval by up to 60 ms; no gap.
+            assert!(
+                t.max_interval_error_s <= 0.0601 && t.gaps == 0,
+                "{what}: {t:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_held_out_drives_show_no_input_fault() {
+    // The control of the test above: the clean recordings it starts from are not flagged.
+    for path in [
+        "tests/data/drives/city.csv",
+        "tests/data/drives/highway.csv",
+    ] {
+        let d = scenario::load(path, DT).unwrap();
+        let f = mca::drive::faults::check(&d, &Default::default());
+        assert!(!f.any(), "{path}: {f:?}");
+        assert!(f.timing.is_some(), "{path}: a file's timing is recorded");
+    }
+    for name in scenario::BUILTIN {
+        let d = scenario::builtin(name, DT).unwrap();
+        let f = mca::drive::faults::check(&d, &Default::default());
+        assert!(!f.any(), "{name}: {f:?}");
     }
 }

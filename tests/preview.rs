@@ -52,6 +52,7 @@ fn running_scale_is_the_papers_formula_on_the_low_pass_rate() {
         a_long: ramp.clone(),
         a_lat: vec![0.0; n],
         default_scale: 1.0,
+        timing: None,
     };
     let k = preview::running_scale(&d, &tuning);
     let g = mca_runtime::GRAVITY;

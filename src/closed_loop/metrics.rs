@@ -6,6 +6,7 @@
 
 use super::config::SimConfig;
 use super::step_record::TraceRow;
+use crate::drive::faults::{self, FaultChecks, InputFaults};
 use crate::plant::AxisOutput;
 use crate::scenario::Drive;
 use mca_codegen::{braking, Tuning};
@@ -127,6 +128,9 @@ pub struct Summary {
     /// The generated solver's work (absent on the reference path).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub generated: Option<GeneratedWork>,
+    /// Signs of a faulty input in the drive (held samples, spikes, an end mid-manoeuvre,
+    /// irregular sample times), with the defaults of [`FaultChecks`].
+    pub input_faults: InputFaults,
 }
 
 /// What the generated solver did over a run: candidates, factorizations, ADMM, budget.
@@ -399,5 +403,6 @@ pub fn summarize(
             let stats: Vec<_> = trace.iter().filter_map(|r| r.stats).collect();
             (!stats.is_empty()).then(|| GeneratedWork::of(&stats))
         },
+        input_faults: faults::check(drive, &FaultChecks::default()),
     }
 }

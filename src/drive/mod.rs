@@ -5,9 +5,11 @@
 //! interpolation) to the MPC's sample time.
 //!
 //! Recorded drives in two other formats are read as well: KITTI raw OXTS folders
-//! ([`kitti`]) and CarSim text exports ([`carsim`]); [`read_any`] tells them apart.
+//! ([`kitti`]) and CarSim text exports ([`carsim`]); [`read_any`] tells them apart. What a
+//! drive's samples show of a faulty recording is [`faults`]'s.
 
 pub mod carsim;
+pub mod faults;
 pub mod kitti;
 pub mod text;
 

@@ -64,6 +64,7 @@ impl LiveSummary {
             a_long: run.steps.iter().map(|s| s.a_veh[0]).collect(),
             a_lat: run.steps.iter().map(|s| s.a_veh[1]).collect(),
             default_scale: 1.0,
+            timing: None,
         };
         let scale = run.steps.last().map_or(f64::NAN, |s| s.scale);
         let mut summary = metrics::summarize(&drive, cfg, scale, &rows, None);
