@@ -367,7 +367,7 @@ pub fn reproduce(s: &StudySettings) -> Result<Outcome, ReportError> {
     let mut figures = Vec::new();
     let elapsed_runs = started.elapsed().as_secs_f64();
     header(&mut md, s, done.len(), elapsed_runs);
-    paper_section(&mut md, out, &drives, &find, &mut figures, dt)?;
+    paper_section(&mut md, out, &drives, &find, &mut figures, &s.tuning)?;
     perceived_section(&mut md, out, &drives, &find)?;
     horizon_section(&mut md, out, &find, &mut figures, s.quick)?;
     emulator_section(&mut md, out, &drives, &find)?;
@@ -474,15 +474,19 @@ fn scenario_figure(
     ax: usize,
     b: &SimResult,
     f: &SimResult,
-    dt: f64,
+    tuning: &Tuning,
 ) -> Result<(), PlotError> {
+    let dt = tuning.dt;
     let axis = ["longitudinal", "lateral"][ax];
     let (tilt, trans) = if ax == 0 {
         ("pitch", "surge")
     } else {
         ("roll", "sway")
     };
-    let omega_lim = 3.0;
+    // The tuning's tilt-rate threshold, °/s (the paper's 3 by default).
+    let omega_lim = tuning.limits.omega_deg_s;
+    let omega_title = format!("Tilt rate ω and its {omega_lim} °/s limit");
+    let omega_band = format!("±{omega_lim} °/s");
     let limit = |r: &SimResult, v: f64| vec![(r.trace[0].t, v), (r.trace[r.trace.len() - 1].t, v)];
     let oto = Otolith::default().transfer_function().tustin(dt);
     let perceived =
@@ -573,7 +577,7 @@ fn scenario_figure(
             ],
         ),
         Panel::new(
-            "Tilt rate ω and its 3 °/s limit",
+            &omega_title,
             t,
             "°/s",
             vec![
@@ -587,7 +591,7 @@ fn scenario_figure(
                     colors::FS,
                     series_of(f, |r| r.plant[ax].tilt.v.to_degrees()),
                 ),
-                Series::dashed("±3 °/s", colors::LIMIT, limit(f, omega_lim)),
+                Series::dashed(&omega_band, colors::LIMIT, limit(f, omega_lim)),
                 Series::dashed("", colors::LIMIT, limit(f, -omega_lim)),
             ],
         ),
@@ -658,7 +662,7 @@ fn paper_section(
     drives: &[Drive],
     find: &Find,
     figures: &mut Vec<PathBuf>,
-    dt: f64,
+    tuning: &Tuning,
 ) -> Result<(), ReportError> {
     let _ = writeln!(md, "## 1. The three scenarios at N = {MAIN_HORIZON}\n");
     let _ = writeln!(
@@ -735,7 +739,7 @@ fn paper_section(
         };
         for (ax, axis) in ["long", "lat"].iter().enumerate() {
             let path = out.join(format!("figures/{}_{axis}.png", d.name));
-            scenario_figure(&path, &d.name, ax, b, f, dt)?;
+            scenario_figure(&path, &d.name, ax, b, f, tuning)?;
             let _ = writeln!(md, "![{} {axis}](figures/{}_{axis}.png)\n", d.name, d.name);
             figures.push(path);
         }
