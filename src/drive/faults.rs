@@ -63,26 +63,20 @@ impl SampleTiming {
 
     /// The timing of sample times `t` (increasing, at least two).
     pub fn of(t: &[f64]) -> Self {
+        // Only the order statistics and counts are needed, so the intervals are sorted once.
         let mut dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
         if dts.is_empty() {
             return Self::default();
         }
-        let errors = |median: f64| dts.iter().map(move |d| (d - median).abs());
-        let mut sorted = dts.clone();
-        sorted.sort_by(f64::total_cmp);
-        let median = sorted[sorted.len() / 2];
-        let irregular = errors(median)
-            .filter(|e| *e > Self::IRREGULAR * median)
-            .count();
-        let max_error = errors(median).fold(0.0, f64::max);
-        let gaps = dts.iter().filter(|d| **d > Self::GAP * median).count();
         dts.sort_by(f64::total_cmp);
+        let median = dts[dts.len() / 2];
+        let errors = || dts.iter().map(|d| (d - median).abs());
         Self {
             median_interval_s: median,
-            irregular_intervals: irregular,
-            max_interval_error_s: max_error,
+            irregular_intervals: errors().filter(|e| *e > Self::IRREGULAR * median).count(),
+            max_interval_error_s: errors().fold(0.0, f64::max),
             longest_interval_s: dts[dts.len() - 1],
-            gaps,
+            gaps: dts.iter().filter(|d| **d > Self::GAP * median).count(),
         }
     }
 }

@@ -331,7 +331,7 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
     }
 
     /// The cost-to-go of x_k into `out`: `P' = AᵀPA − WᵀW + YᵀY` (upper triangle, then
-    /// mirrored), `p' = Aᵀp + Gᵀκ + Fᵀn_ν`.
+    /// mirrored), and its linear part ([`Stage::linear_to_go`]).
     #[inline(always)]
     fn cost_to_go(
         &self,
@@ -351,20 +351,27 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
             3 => downdate_upper::<T, S, M, 3>(&mut out.p, w, y),
             _ => downdate_upper::<T, S, M, 4>(&mut out.p, w, y),
         }
+        out.pv = self.linear_to_go(chain, pv)?;
+        Ok(())
+    }
+
+    /// The linear part of the cost-to-go of x_k, `p' = Aᵀp + Gᵀκ + Fᵀn_ν`, from the next
+    /// stage's `p` and this stage's kept factors (a full pass and [`EqualityLq::resolve`]).
+    #[inline(always)]
+    fn linear_to_go(&self, chain: &ChainModel<T>, pv: &[T; S]) -> Result<[T; S], LqError> {
         let mut pnext = chain.phi_a(pv);
         for a in 0..S {
             for m in 0..M {
                 pnext[a] += self.g[m][a] * self.ff[m];
             }
-            for i in 0..q {
+            for i in 0..self.pivots {
                 pnext[a] += self.f[i][a] * self.nu_ff[i];
             }
         }
         if !pnext.iter().all(|v| v.is_finite()) {
             return Err(LqError::NonFinite);
         }
-        out.pv = pnext;
-        Ok(())
+        Ok(pnext)
     }
 }
 
@@ -592,18 +599,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 st.nu_ff[i] = if i < q { nu_ff[i][0] } else { T::ZERO };
             }
             // p' = Aᵀp + Gᵀκ + Fᵀn_ν, and the remainders' targets for stage k − 1.
-            let mut pnext = chain.phi_a(&pv);
-            for a in 0..S {
-                for m in 0..M {
-                    pnext[a] += st.g[m][a] * st.ff[m];
-                }
-                for i in 0..q {
-                    pnext[a] += st.f[i][a] * st.nu_ff[i];
-                }
-            }
-            if !pnext.iter().all(|v| v.is_finite()) {
-                return Err(LqError::NonFinite);
-            }
+            let pnext = st.linear_to_go(chain, &pv)?;
             let mut next = [T::ZERO; P];
             for (r, &i) in st.order[q..q + st.remainders].iter().enumerate() {
                 next[r] = target(i);

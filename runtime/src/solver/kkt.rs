@@ -131,8 +131,7 @@ pub fn check<T: Real, const N: usize>(
         up(&mut out.primal, outside);
         if !ws.disc[k] {
             up(&mut crossed, outside);
-        }
-        if ws.disc[k] {
+        } else {
             let off = (norm - radius).abs() * inv_radius;
             up(&mut out.off_circle, off);
             up(&mut out.primal, off);
