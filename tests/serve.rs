@@ -230,11 +230,15 @@ fn an_input_drop_out_washes_out_then_tracking_resumes() {
         }
         v
     });
+    // The controller holds neutral until the first input; when the first packet beats its
+    // first tick there is no neutral run before tracking. Either start is right.
+    let lead = usize::from(runs[0].0 == LiveStatus::Neutral);
+    let lead_steps = if lead == 1 { runs[0].1 } else { 0 };
+    let runs = &runs[lead..];
     let kinds: Vec<LiveStatus> = runs.iter().map(|r| r.0).collect();
     assert_eq!(
         kinds,
         [
-            LiveStatus::Neutral,
             LiveStatus::Tracking,
             LiveStatus::WashingOut,
             LiveStatus::Tracking,
@@ -245,10 +249,10 @@ fn an_input_drop_out_washes_out_then_tracking_resumes() {
     );
     // Tracking for the 3 s of input (to within the watchdog), washing out for the 1 s gap
     // less the watchdog's 0.1 s.
-    assert!((runs[1].1 as i64 - 310).abs() <= 3, "{runs:?}");
-    assert!((runs[2].1 as i64 - 90).abs() <= 3, "{runs:?}");
+    assert!((runs[0].1 as i64 - 310).abs() <= 3, "{runs:?}");
+    assert!((runs[1].1 as i64 - 90).abs() <= 3, "{runs:?}");
     // The tilt the cue held was coming back during the gap.
-    let gap_start = runs[0].1 + runs[1].1;
+    let gap_start = lead_steps + runs[0].1;
     let theta = |i: usize| got[i].1.theta[0].abs();
     assert!(theta(gap_start + 85) < theta(gap_start));
     let s = summary(dir.path());
