@@ -25,7 +25,8 @@
 //! lag and transport delay are what the tracker must not amplify). `mca.toml`'s
 //! `[classical]` holds the result (a test reruns the procedure).
 
-use crate::emulator::{EmulatorParams, EmulatorPlant};
+use crate::closed_loop::compensation::Observed;
+use crate::emulator::EmulatorParams;
 use crate::filter::{FilterState, Section};
 use crate::metrics;
 use crate::plant::{ModelPlant, Plant};
@@ -259,12 +260,12 @@ pub struct UnlimitedRun {
 }
 
 /// Runs `params` on `drive` at scale `k` on `plant` without the limiter.
-pub fn unlimited_run(
+pub fn unlimited_run<P: Plant>(
     tuning: &Tuning,
     params: &Params,
     drive: &Drive,
     k: f64,
-    plant: &mut dyn Plant,
+    plant: &mut Observed<P>,
 ) -> UnlimitedRun {
     let tuning = Tuning {
         classical: params.clone(),
@@ -285,10 +286,7 @@ pub fn unlimited_run(
         for ax in 0..2 {
             sum[ax] += (out[ax].f - refs[ax].f[i]).powi(2);
         }
-        let step = washout.step(
-            [refs[0].f[i], refs[1].f[i]],
-            &[out[0].state(), out[1].state()],
-        );
+        let step = washout.step([refs[0].f[i], refs[1].f[i]], &plant.state(&out));
         plant.step(step.command);
     }
     let n = drive.len().max(1) as f64;
@@ -314,7 +312,7 @@ pub fn tune(tuning: &Tuning) -> Tuned {
             p,
             d,
             d.default_scale,
-            &mut ModelPlant::new(tuning.dt),
+            &mut Observed::as_measured(ModelPlant::new(tuning.dt)),
         )
     };
     // Every hard limit, the tilt rate included: on the model plant it is a limit.
@@ -373,7 +371,8 @@ pub fn tune(tuning: &Tuning) -> Tuned {
     // tracker's corrections into overshoot).
     let on_emulator = |p: &Params| {
         drives.iter().all(|d| {
-            let mut plant = EmulatorPlant::new(EmulatorParams::default(), tuning.dt);
+            let mut plant =
+                Observed::emulator(EmulatorParams::default(), tuning.dt, Default::default());
             unlimited_run(tuning, p, d, d.default_scale, &mut plant).within_workspace
         })
     };

@@ -4,7 +4,7 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use mca::preview::Preview;
 use mca::scenario::{self, ScenarioError};
-use mca::simulate::{self, Cueing, PlantKind, SimConfig, SolverKind};
+use mca::simulate::{self, Compensation, Cueing, PlantKind, SimConfig, SolverKind};
 use mca::{scale, trace, Algorithm, Tuning};
 use mca_codegen::TuningError;
 use std::io::Write;
@@ -60,6 +60,15 @@ enum PlantArg {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum CompensationArg {
+    /// A Smith predictor over the emulator's known delay and lag: the MPC plans from its
+    /// command, corrected by what the platform model misses.
+    Smith,
+    /// The measured position and rate and the commanded acceleration, as they are.
+    None,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum SoftArg {
     /// The tuning's `soft_tilt_rate.mode` (by default: soft on the emulator, hard otherwise).
     Auto,
@@ -86,6 +95,9 @@ struct RunArgs {
     /// Plant of the closed loop.
     #[arg(long, value_enum, default_value = "model")]
     plant: PlantArg,
+    /// The state the MPC is given on the emulator (the model plant has no lag).
+    #[arg(long, value_enum, default_value = "smith")]
+    compensation: CompensationArg,
     /// Tilt-rate bound: soft (slack δ, weight w_δ) or hard; auto = soft on the emulator only.
     #[arg(long, value_enum, default_value = "auto")]
     soft_tilt_rate: SoftArg,
@@ -393,6 +405,10 @@ fn config(a: &RunArgs, default_solver: SolverKind) -> Result<(SimConfig, scenari
         plant: match a.plant {
             PlantArg::Model => PlantKind::Model,
             PlantArg::Emulator => PlantKind::Emulator,
+        },
+        compensation: match a.compensation {
+            CompensationArg::Smith => Compensation::Smith,
+            CompensationArg::None => Compensation::None,
         },
         scale: a.scale,
         max_steps: None,

@@ -1,9 +1,10 @@
 //! The classical washout (`--algorithm classical`): its parameters are what the documented
 //! procedure gives, and on the paper's scenarios and the held-out drives it exceeds no hard
-//! limit on the model plant, and none but the braking disc by the emulator's lag on the
-//! emulator (where the MPC's excess is measured beside it).
+//! limit on the model plant, and none but the braking disc, by the overshoot of the
+//! emulator's position loop, on the emulator (where the MPC's excess is measured beside it).
 
 use mca::classical;
+use mca::closed_loop::compensation::{Observed, PlatformLag};
 use mca::scenario;
 use mca::simulate::{self, Cueing, PlantKind, SimConfig};
 use mca::Tuning;
@@ -44,7 +45,7 @@ fn the_parameters_in_the_tuning_file_are_the_procedures() {
         .collect();
     let fits = |p: &mca_codegen::tuning::Classical| {
         drives.iter().all(|d| {
-            let mut plant = mca::plant::ModelPlant::new(tuning.dt);
+            let mut plant = Observed::as_measured(mca::plant::ModelPlant::new(tuning.dt));
             let run = classical::unlimited_run(&tuning, p, d, d.default_scale, &mut plant);
             run.within_workspace && run.within_tilt_rate
         })
@@ -57,10 +58,14 @@ fn the_parameters_in_the_tuning_file_are_the_procedures() {
     assert!(tuned.params.gain >= 1.0 || !fits(&more));
 }
 
-/// The braking disc's excess on the emulator that its lag allows (m): the limiter predicts the
-/// next state with the model, the emulator reaches it a transport delay later. The MPC's
-/// excess on the same drives is of the same size (asserted below).
-const EMULATOR_DISC_EXCESS: f64 = 1e-3;
+/// The braking disc's excess on the emulator that its position loop allows (m): the limiter
+/// (and the MPC) hold the disc on the command, and the platform follows the command through
+/// a loop that can amplify it by up to its peak gain ‖h‖₁.
+fn emulator_disc_excess(tuning: &Tuning) -> f64 {
+    let p = mca::emulator::EmulatorParams::default();
+    let lag = PlatformLag::of(&p.actuator, p.substeps);
+    (lag.peak_gain() - 1.0) * tuning.braking.radius
+}
 
 #[test]
 fn no_hard_limit_is_exceeded_on_the_scenarios_and_drives_on_either_plant() {
@@ -110,14 +115,14 @@ fn no_hard_limit_is_exceeded_on_the_scenarios_and_drives_on_either_plant() {
                     assert!(m.s_brk_radius >= -tol, "{what}");
                     assert_eq!(s.limited_steps, Some(0), "{what}");
                 } else {
-                    assert!(m.s_brk_radius >= -EMULATOR_DISC_EXCESS, "{what}");
+                    assert!(m.s_brk_radius >= -emulator_disc_excess(&tuning), "{what}");
                 }
                 worst_disc = worst_disc.max(-m.s_brk_radius);
             }
         }
     }
-    // The MPC on the same emulator runs: its disc excess is as large (the lag, not the
-    // classical washout), so the bound above is the plant's, not a tolerance for this filter.
+    // The MPC on the same emulator run crosses the disc too, within the same bound: the
+    // excess is the platform loop's, not a tolerance for this filter.
     let d = scenario::load("tests/data/drives/city.csv", tuning.dt).unwrap();
     let mpc = SimConfig {
         tuning: tuning.clone(),
@@ -127,9 +132,9 @@ fn no_hard_limit_is_exceeded_on_the_scenarios_and_drives_on_either_plant() {
         ..SimConfig::reference(Algorithm::FrequencySplitting, 40)
     };
     let s = simulate::simulate(&d, &mpc).unwrap().summary;
+    let mpc_disc = -s.margins.s_brk_radius;
     assert!(
-        -s.margins.s_brk_radius >= 0.5 * worst_disc,
-        "MPC {} vs classical {worst_disc}",
-        -s.margins.s_brk_radius
+        mpc_disc > 1e-6 && mpc_disc <= emulator_disc_excess(&tuning),
+        "MPC {mpc_disc} (classical at most {worst_disc})"
     );
 }

@@ -69,15 +69,14 @@ fn emulator_closed_loop_respects_the_actuators_and_never_fails() {
         let run = simulate(&drive, &cfg).unwrap();
         let s = &run.summary;
         assert_eq!(s.solver_failures, 0, "{:?}", s.status_counts);
+        // The actuators clamp at their limits by construction, so what can fail is whether a
+        // limit ever engaged: none does, and the stroke keeps a margin.
         let u = run.summary.actuator.unwrap();
-        let p = mca::actuator::ActuatorParams::default();
-        assert!(
-            u.stroke_fraction <= 1.0 && u.max_velocity <= p.max_velocity,
-            "{u:?}"
-        );
-        assert!(u.max_acceleration <= p.max_acceleration, "{u:?}");
+        assert_eq!(u.saturated_steps, 0, "{u:?}");
+        assert!(u.stroke_fraction < 0.9, "{u:?}");
         assert_eq!(u.fk_failures, 0);
-        // Mismatch costs some tracking, not the loop: within 25 % of the model plant's RMSE.
+        // Mismatch costs some tracking, not the loop: with the lag compensated (the default),
+        // within 2 % of the model plant's RMSE.
         let model = simulate(
             &drive,
             &SimConfig {
@@ -86,13 +85,16 @@ fn emulator_closed_loop_respects_the_actuators_and_never_fails() {
             },
         )
         .unwrap();
+        eprintln!(
+            "{algorithm:?}: RMSE {} on the emulator, {} on the model plant",
+            s.rmse_total, model.summary.rmse_total
+        );
         assert!(
-            s.rmse_total < 1.25 * model.summary.rmse_total,
+            (s.rmse_total - model.summary.rmse_total).abs() <= 0.02 * model.summary.rmse_total,
             "{} vs {}",
             s.rmse_total,
             model.summary.rmse_total
         );
-        assert!(s.rmse_total > model.summary.rmse_total * 0.8);
     }
 }
 
@@ -159,4 +161,50 @@ fn soft_tilt_rate_matches_hard_inside_and_relaxes_outside() {
         o.objective
     );
     assert!(soft.sparse(&outside).max_violation(&o.z) < 1e-6);
+}
+
+/// Smith predictor against the measured state on the three scenarios (the generated solver,
+/// the default soft bound): the measured tilt rate stays within the threshold plus the slack
+/// the plans chose plus the position loop's overshoot (0.005 °/s), where uncompensated it
+/// passes by the lag; the braking point passes the disc by at most the loop's overshoot
+/// (under 5 mm), a tenth of the uncompensated excess; every other hard limit holds; tracking is no
+/// worse than uncompensated by more than 5 %.
+#[test]
+fn the_smith_predictor_holds_the_tilt_rate_on_the_lagging_platform() {
+    use mca::simulate::Compensation;
+    for name in scenario::BUILTIN {
+        let drive = scenario::builtin(name, 0.01).unwrap();
+        let run = |compensation| {
+            let cfg = SimConfig {
+                plant: PlantKind::Emulator,
+                solver: SolverKind::Generated,
+                compensation,
+                ..SimConfig::reference(Algorithm::FrequencySplitting, 40)
+            };
+            simulate(&drive, &cfg).unwrap().summary
+        };
+        let (none, smith) = (run(Compensation::None), run(Compensation::Smith));
+        assert_eq!(
+            (none.compensation.as_str(), smith.compensation.as_str()),
+            ("none", "smith")
+        );
+        let what = format!("{name}: none {:?}, smith {:?}", none.margins, smith.margins);
+        assert_eq!(smith.solver_failures, 0, "{what}");
+        assert!(none.max_tilt_rate_excess_deg_s > 0.1, "{what}");
+        assert!(
+            smith.max_tilt_rate_excess_deg_s <= smith.max_slack_deg_s + 0.005,
+            "{name}: {} °/s over with {} °/s of planned slack",
+            smith.max_tilt_rate_excess_deg_s,
+            smith.max_slack_deg_s
+        );
+        let (disc_none, disc_smith) = (-none.margins.s_brk_radius, -smith.margins.s_brk_radius);
+        assert!(
+            disc_smith <= 5e-3 && disc_smith <= 0.1 * disc_none,
+            "{what}"
+        );
+        let m = &smith.margins;
+        assert!(m.s >= 0.0 && m.v >= 0.0 && m.a >= 0.0, "{what}");
+        assert!(m.theta_deg >= 0.0 && m.theta_brk_deg >= 0.0, "{what}");
+        assert!(smith.rmse_total <= 1.05 * none.rmse_total, "{what}");
+    }
 }

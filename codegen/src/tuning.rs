@@ -496,7 +496,7 @@ pub struct Classical {
     /// ζ_lp, its damping ratio. Default 1.
     pub lp_zeta: f64,
     /// The pole of the state feedback by which the platform follows the filters' motion,
-    /// rad/s (a triple pole at −ω_track per chain). Default 2.
+    /// rad/s (a triple pole at −ω_track per chain). Default 10.
     pub track_omega: f64,
 }
 
@@ -509,7 +509,7 @@ impl Default for Classical {
             hp_omega_b: 0.1875,
             lp_omega: std::f64::consts::PI,
             lp_zeta: 1.0,
-            track_omega: 2.0,
+            track_omega: 10.0,
         }
     }
 }

@@ -43,6 +43,28 @@ impl PlantKind {
     }
 }
 
+/// How the MPC's state is formed from the plant's measurement.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Compensation {
+    /// A plant with a known delay and lag (the emulator) is seen through a Smith predictor
+    /// (`compensation`): the MPC plans from its command corrected by what the platform
+    /// model misses. The model plant has no lag and is seen as measured.
+    #[default]
+    Smith,
+    /// The measured position and rate and the commanded acceleration, as they are.
+    None,
+}
+
+impl Compensation {
+    /// CLI and `summary.json` name.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Compensation::Smith => "smith",
+            Compensation::None => "none",
+        }
+    }
+}
+
 /// Which motion cueing algorithm drives the platform.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Cueing {
@@ -81,6 +103,8 @@ pub struct SimConfig {
     /// Each step solved this many times from the same state; its time is the least
     /// (DESIGN.md's timing repeats). 1 by default.
     pub timing_repeats: usize,
+    /// The state the MPC is given on a lagging plant. [`Compensation::Smith`] by default.
+    pub compensation: Compensation,
 }
 
 impl SimConfig {
@@ -99,6 +123,16 @@ impl SimConfig {
             soft_tilt_rate: None,
             preview: Preview::Known,
             timing_repeats: 1,
+            compensation: Compensation::default(),
+        }
+    }
+
+    /// The compensation in `summary.json`: what this run's plant is seen through (`none` on
+    /// the model plant, which has no lag).
+    pub fn compensation_name(&self) -> &'static str {
+        match self.plant {
+            PlantKind::Model => Compensation::None.as_str(),
+            PlantKind::Emulator => self.compensation.as_str(),
         }
     }
 

@@ -49,6 +49,9 @@ pub struct Summary {
     pub solver: String,
     /// `model` or `emulator`.
     pub plant: String,
+    /// What the MPC's state was formed by: `smith` (the Smith predictor over the emulator's
+    /// known lag) or `none` (as measured; always on the model plant).
+    pub compensation: String,
     /// Steps simulated.
     pub steps: usize,
     /// Specific-force RMSE, longitudinal, m/s².
@@ -349,6 +352,7 @@ pub fn summarize(
         horizon: cfg.horizon,
         solver: cfg.solver_name().into(),
         plant: cfg.plant.as_str().into(),
+        compensation: cfg.compensation_name().into(),
         steps: trace.len(),
         rmse_long,
         rmse_lat,

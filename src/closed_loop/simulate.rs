@@ -5,7 +5,8 @@
 //! (the standard MPC fallback: that plan was feasible for the model), or zero jerk once it is
 //! used up; the step's status records it and the summary counts it as a solver failure.
 
-use crate::emulator::{ActuatorUse, EmulatorParams, EmulatorPlant};
+use super::compensation::Observed;
+use crate::emulator::{ActuatorUse, EmulatorParams};
 use crate::metrics::{self, Summary};
 use crate::online::OnlineSolver;
 use crate::plant::{ModelPlant, Plant};
@@ -18,7 +19,7 @@ use mca_runtime::solver::Settings;
 use mca_runtime::StepStatus;
 use std::time::Instant;
 
-pub use super::config::{Cueing, PlantKind, SimConfig, SolverKind};
+pub use super::config::{Compensation, Cueing, PlantKind, SimConfig, SolverKind};
 pub use super::step_record::TraceRow;
 
 /// A feature the requested configuration needs is not in this build.
@@ -65,7 +66,7 @@ pub fn simulate_observed(
         PlantKind::Model => Ok(run(
             drive,
             cfg,
-            ModelPlant::new(cfg.tuning.dt),
+            Observed::as_measured(ModelPlant::new(cfg.tuning.dt)),
             solver,
             observer,
             |_| None,
@@ -73,7 +74,7 @@ pub fn simulate_observed(
         PlantKind::Emulator => Ok(run(
             drive,
             cfg,
-            EmulatorPlant::new(EmulatorParams::default(), cfg.tuning.dt),
+            Observed::emulator(EmulatorParams::default(), cfg.tuning.dt, cfg.compensation),
             solver,
             observer,
             |p| Some(p.usage()),
@@ -203,10 +204,11 @@ pub fn simulate_all_with(
         .collect()
 }
 
+/// The closed loop on `plant`, the MPC given the state its controller sees.
 fn run<P: Plant>(
     drive: &Drive,
     cfg: &SimConfig,
-    mut plant: P,
+    mut plant: Observed<P>,
     mut online: Option<Box<dyn OnlineSolver>>,
     observer: StepObserver,
     usage: impl Fn(&P) -> Option<ActuatorUse>,
@@ -237,9 +239,12 @@ fn run<P: Plant>(
     for i in 0..steps {
         let out = plant.output();
         let input = StepInput {
-            x0: [out[0].state(), out[1].state()],
+            x0: plant.state(&out),
             preview: match cfg.preview {
-                Preview::Known => [refs[0].preview(i, form.n), refs[1].preview(i, form.n)],
+                Preview::Known => {
+                    let i = i + plant.lead_samples();
+                    [refs[0].preview(i, form.n), refs[1].preview(i, form.n)]
+                }
                 Preview::None => [
                     preview::hold(&refs[0], i, form.n),
                     preview::hold(&refs[1], i, form.n),
@@ -325,7 +330,7 @@ fn run<P: Plant>(
         });
         plant.step(u);
     }
-    let mut summary = metrics::summarize(drive, cfg, k, &trace, usage(&plant));
+    let mut summary = metrics::summarize(drive, cfg, k, &trace, usage(&plant.plant));
     if classical.is_some() {
         summary.limited_steps = Some(limited_steps);
     }

@@ -5,12 +5,15 @@
 //! `(s_long, s_lat, 0)`, roll `θ_lat`, pitch `−θ_long`, no yaw) becomes six leg-length
 //! commands through the inverse kinematics. The actuators ([`crate::actuator`]) follow them
 //! with delay, lag and saturation; forward kinematics turns the achieved leg lengths back into
-//! the achieved pose. The MPC is fed the measured position and rate of each axis (s, v, θ, ω,
-//! finite differences of the achieved pose at the inner rate) and the commanded accelerations
-//! (a, α of the setpoint generator). The specific force felt at the head comes from the
-//! achieved pose, `f = Rᵀ (p̈_head + g e_z)` in the platform frame (its gravity part `Rᵀ g e_z`
-//! is the exact tilt component, cross-axis coupling included). Pitch is negated so that a positive θ_long
-//! gives a positive longitudinal specific force, as in the MPC's model.
+//! the achieved pose. The plant reports the achieved state of each axis (s, v, a, θ, ω, α:
+//! finite differences of the achieved pose at the inner rate), on which the limits are
+//! judged; the controller forms the MPC's state from its position and rate only
+//! (a platform does not measure its accelerations, and double
+//! differences through the servo make the state feedback unstable). The specific force felt
+//! at the head comes from the achieved pose, `f = Rᵀ (p̈_head + g e_z)` in the platform frame
+//! (its gravity part `Rᵀ g e_z` is the exact tilt component, cross-axis coupling included).
+//! Pitch is negated so that a positive θ_long gives a positive longitudinal specific force,
+//! as in the MPC's model.
 
 use crate::actuator::{Actuator, ActuatorParams, Saturation};
 use crate::hexapod::{rotation, Geometry, Hexapod, Pose};
@@ -124,33 +127,22 @@ impl Plant for EmulatorPlant {
         let head_acc = Vector3::new(acc[0], acc[1], acc[2]);
         let gravity = r.transpose() * Vector3::new(0.0, 0.0, GRAVITY);
         let f = r.transpose() * head_acc + gravity;
-        // Axis tilt: longitudinal = −pitch, lateral = roll. Position and rate are measured;
-        // the accelerations are the commanded ones (a platform does not measure them, and
-        // double differences through the servo make the state feedback unstable).
-        let [(sl, rl), (ss, rs)] = self.setpoint;
-        let tilt = |i: usize, sign: f64, a: f64| ChainState {
+        // Axis tilt: longitudinal = −pitch, lateral = roll.
+        let coordinate = |i: usize, sign: f64| ChainState {
             p: sign * q0[i],
             v: sign * vel[i],
-            a,
+            a: sign * acc[i],
         };
         [
             AxisOutput {
-                trans: ChainState {
-                    p: q0[0],
-                    v: vel[0],
-                    a: sl.a,
-                },
-                tilt: tilt(4, -1.0, rl.a),
+                trans: coordinate(0, 1.0),
+                tilt: coordinate(4, -1.0),
                 f: f[0],
                 g: gravity[0],
             },
             AxisOutput {
-                trans: ChainState {
-                    p: q0[1],
-                    v: vel[1],
-                    a: ss.a,
-                },
-                tilt: tilt(3, 1.0, rs.a),
+                trans: coordinate(1, 1.0),
+                tilt: coordinate(3, 1.0),
                 f: f[1],
                 g: gravity[1],
             },

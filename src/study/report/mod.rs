@@ -940,8 +940,9 @@ fn emulator_section(
     let _ = writeln!(
         md,
         "The same six runs with the emulator as plant (`mca::emulator`: a 6-6 hexapod with \
-         servo-driven legs; tilt-rate bound soft with w_δ = 1e5, as the paper does there). \
-         Table: `tables/emulator.csv`.\n"
+         servo-driven legs; tilt-rate bound soft with w_δ = 1e5, as the paper does there), \
+         the MPC's state formed by the Smith predictor over the platform's known delay and \
+         lag (`--compensation smith`). Table: `tables/emulator.csv`.\n"
     );
     let mut rows = vec![[
         "scenario",
@@ -985,7 +986,9 @@ fn emulator_section(
         "\nHard-limit violations count the steps with a limit of the platform (s, v, a, θ, \
          θ_brk, the braking disc) exceeded on the plant by more than 1e-6; tilt-rate \
          exceedance the steps with the measured tilt rate above the perception threshold \
-         (soft here: the platform's lag lets it overshoot what the plan holds). Failures are steps that did not end solved (the status says \
+         (soft here: by the slack the plans chose, and the position loop's overshoot of the \
+         command). Both are judged on the achieved state; the braking disc, held on the \
+         command, is passed by the loop's overshoot. Failures are steps that did not end solved (the status says \
          which; `runs/emulator/*/summary.json` has the counts): the runtime then applies its \
          clamped command.\n"
     );
