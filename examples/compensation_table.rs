@@ -30,7 +30,10 @@ fn main() {
     }
     let results: Vec<_> = simulate_all(&runs)
         .into_iter()
-        .map(|r| r.expect("the generated solver of fs at N = 40 is built").summary)
+        .map(|r| {
+            r.expect("the generated solver of fs at N = 40 is built")
+                .summary
+        })
         .collect();
     println!(
         "| scenario | compensation | RMSE total (model plant) | max tilt-rate excess | \

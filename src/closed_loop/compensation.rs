@@ -18,8 +18,8 @@
 //!   whose limits it holds exactly; whatever the model misses (the kinematics'
 //!   non-linearity, saturation, a disturbance) comes back through the measurement, as in a
 //!   Smith predictor. The measured tilt rate is then the command's seen through the position
-//!   loop: within the threshold times the loop's peak gain on a ramp-limited signal (1 plus
-//!   its step overshoot, 1.5 % at ζ = 0.8) plus what the model misses.
+//!   loop: within the threshold times the loop's peak gain ([`PlatformLag::peak_gain`],
+//!   1.031 at ζ = 0.8) plus what the model misses; so is the braking point within the disc.
 
 use super::config::Compensation;
 use crate::actuator::ActuatorParams;
