@@ -1,6 +1,6 @@
 //! Closed loop on the model plant: every scenario and algorithm at N = 40 over the full drive
-//! (frequency splitting on the reference path, and the generated solver within 1 % of its
-//! RMSE; the benchmark on the generated solver, whose every step tests/generated.rs checks
+//! (frequency splitting on the reference path, and the generated solver within 0.002 % of
+//! its RMSE; the benchmark on the generated solver, whose every step tests/generated.rs checks
 //! against Clarabel), and every horizon of the paper's study (25 to 150) over the step.
 
 use mca::scenario;
@@ -72,7 +72,8 @@ fn check(name: &str, algorithm: Algorithm, horizon: usize, steps: Option<usize>)
         s.rmse_total
     );
     if steps.is_none() && horizon == 40 {
-        // The generated solver closes the same loop to within 1 % of the reference RMSE.
+        // The generated solver closes the same loop: each axis's RMSE within 0.002 % of the
+        // reference path's total (both solve each step to the optimum, to their tolerances).
         let cfg = SimConfig {
             solver: mca::simulate::SolverKind::Generated,
             ..config(algorithm, horizon, steps)
@@ -91,7 +92,7 @@ fn check(name: &str, algorithm: Algorithm, horizon: usize, steps: Option<usize>)
             ("total", s.rmse_total, g.rmse_total),
         ] {
             assert!(
-                (gen - r).abs() <= 0.01 * r.max(1e-3),
+                (gen - r).abs() <= 2e-5 * s.rmse_total,
                 "{what} {axis}: generated {gen} vs reference {r}"
             );
         }
