@@ -231,8 +231,10 @@ fn run<P: Plant>(
         .with_soft_tilt_rate(cfg.soft_tilt_rate());
     let steps = cfg.max_steps.map_or(drive.len(), |m| m.min(drive.len()));
     let mut trace = Vec::with_capacity(steps);
-    let mut plan: Vec<f64> = vec![0.0; form.n_inputs()];
-    let mut plan_age = 0usize;
+    let mut held = HeldPlan {
+        plan: vec![0.0; form.n_inputs()],
+        age: 0,
+    };
     let mut classical = (cfg.cueing == Cueing::Classical).then(|| classical_washout(cfg));
     let mut limited_steps = 0usize;
 
@@ -251,90 +253,171 @@ fn run<P: Plant>(
                 ],
             },
         };
-        let solve_time_us;
-        let (u, status, iterations, max_slack);
-        let mut stats = None;
         let repeats = cfg.timing_repeats.max(1);
-        if let Some(washout) = classical.as_mut() {
+        let step = if let Some(washout) = classical.as_mut() {
             // Causal: the present sample of the scaled reference.
-            let f_hat = [refs[0].f[i], refs[1].f[i]];
-            let before = (repeats > 1).then(|| washout.clone());
-            let started = Instant::now();
-            let step = washout.step(f_hat, &input.x0);
-            let mut best = started.elapsed().as_secs_f64() * 1e6;
-            if let Some(before) = before {
-                for _ in 1..repeats {
-                    let mut again = before.clone();
-                    let started = Instant::now();
-                    let _ = again.step(f_hat, &input.x0);
-                    best = best.min(started.elapsed().as_secs_f64() * 1e6);
-                }
-            }
-            solve_time_us = best;
-            u = step.command;
-            limited_steps += step.limited as usize;
-            status = if step.feasible {
-                StepStatus::Solved
-            } else {
-                StepStatus::Infeasible
-            };
-            iterations = 0;
-            max_slack = 0.0;
+            let (step, limited) =
+                classical_step(washout, [refs[0].f[i], refs[1].f[i]], &input.x0, repeats);
+            limited_steps += limited as usize;
+            step
         } else if let Some(solver) = online.as_mut() {
-            // The runtime limits its own command and falls back by itself.
-            let step = solver.step_repeated(&input, repeats);
-            solve_time_us = step.solve_time_us;
-            stats = Some(step.stats);
-            u = step.command;
-            status = step.status;
-            iterations = step.iterations;
-            max_slack = if form.soft_tilt_rate {
-                tilt_rate_excess(&form, &input, solver.plan())
-            } else {
-                0.0
-            };
-            observer(&form, &input, solver.plan(), solve_time_us, iterations);
+            online_step(solver.as_mut(), &form, &input, repeats, observer)
         } else {
-            let started = Instant::now();
-            let sol = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
-            let mut best = started.elapsed().as_secs_f64() * 1e6;
-            for _ in 1..repeats {
-                let started = Instant::now();
-                let _ = reference_solver::solve_step(&form, &input, &tuning.reference_solver);
-                best = best.min(started.elapsed().as_secs_f64() * 1e6);
-            }
-            solve_time_us = best;
-            u = if sol.status.is_solved() {
-                plan = sol.inputs.clone();
-                plan_age = 0;
-                form.first_move(&plan)
-            } else {
-                plan_age += 1;
-                form.move_at(&plan, plan_age)
-            };
-            status = sol.status;
-            iterations = sol.iterations;
-            max_slack = sol.max_slack;
-            observer(&form, &input, &sol.inputs, solve_time_us, iterations);
-        }
+            reference_step(
+                &form,
+                &input,
+                &tuning.reference_solver,
+                repeats,
+                &mut held,
+                observer,
+            )
+        };
         trace.push(TraceRow {
             t: drive.t0 + i as f64 * drive.dt,
             reference: [at(&refs[0], i), at(&refs[1], i)],
             plant: out,
-            input: u,
-            solve_time_us,
-            iterations,
-            status,
-            max_slack,
-            stats,
+            input: step.command,
+            solve_time_us: step.solve_time_us,
+            iterations: step.iterations,
+            status: step.status,
+            max_slack: step.max_slack,
+            stats: step.stats,
         });
-        plant.step(u);
+        plant.step(step.command);
     }
     let mut summary = metrics::summarize(drive, cfg, k, &trace, usage(&plant.plant));
     if classical.is_some() {
         summary.limited_steps = Some(limited_steps);
     }
     SimResult { trace, summary }
+}
+
+/// What one step of the loop gave: the command applied and how it was reached.
+struct StepOutcome {
+    /// Jerks `[j, j_ang]` per axis.
+    command: [[f64; 2]; 2],
+    status: StepStatus,
+    iterations: u32,
+    /// The largest tilt-rate slack of the plan, rad/s (0 without the soft bound).
+    max_slack: f64,
+    /// The least time of the step's repeats, µs.
+    solve_time_us: f64,
+    /// The generated solver's statistics.
+    stats: Option<mca_runtime::StepStats>,
+}
+
+/// The reference path's last solved plan and the samples since (its fallback).
+struct HeldPlan {
+    plan: Vec<f64>,
+    age: usize,
+}
+
+/// The least time of `repeats` runs of `f`, µs, and the first run's result.
+fn timed<R>(repeats: usize, mut f: impl FnMut() -> R) -> (R, f64) {
+    let started = Instant::now();
+    let first = f();
+    let mut best = started.elapsed().as_secs_f64() * 1e6;
+    for _ in 1..repeats {
+        let started = Instant::now();
+        let _ = f();
+        best = best.min(started.elapsed().as_secs_f64() * 1e6);
+    }
+    (first, best)
+}
+
+/// One step of the classical washout on the present cue `f_hat`; also whether the limiter
+/// changed its command. Repeats run on copies of the filter's state before the step.
+fn classical_step(
+    washout: &mut crate::classical::ClassicalWashout,
+    f_hat: [f64; 2],
+    x0: &[[f64; 6]; 2],
+    repeats: usize,
+) -> (StepOutcome, bool) {
+    let before = (repeats > 1).then(|| washout.clone());
+    let (step, mut best) = timed(1, || washout.step(f_hat, x0));
+    if let Some(before) = before {
+        for _ in 1..repeats {
+            // The copy is made outside the timed region.
+            let mut again = before.clone();
+            best = best.min(timed(1, || again.step(f_hat, x0)).1);
+        }
+    }
+    let outcome = StepOutcome {
+        command: step.command,
+        status: if step.feasible {
+            StepStatus::Solved
+        } else {
+            StepStatus::Infeasible
+        },
+        iterations: 0,
+        max_slack: 0.0,
+        solve_time_us: best,
+        stats: None,
+    };
+    (outcome, step.limited)
+}
+
+/// One step of the generated solver (the runtime limits its own command and falls back by
+/// itself).
+fn online_step(
+    solver: &mut dyn OnlineSolver,
+    form: &Formulation,
+    input: &StepInput,
+    repeats: usize,
+    observer: StepObserver,
+) -> StepOutcome {
+    let step = solver.step_repeated(input, repeats);
+    let max_slack = if form.soft_tilt_rate {
+        tilt_rate_excess(form, input, solver.plan())
+    } else {
+        0.0
+    };
+    observer(
+        form,
+        input,
+        solver.plan(),
+        step.solve_time_us,
+        step.iterations,
+    );
+    StepOutcome {
+        command: step.command,
+        status: step.status,
+        iterations: step.iterations,
+        max_slack,
+        solve_time_us: step.solve_time_us,
+        stats: Some(step.stats),
+    }
+}
+
+/// One step of Clarabel; a step that does not solve applies the held plan shifted.
+fn reference_step(
+    form: &Formulation,
+    input: &StepInput,
+    settings: &mca_codegen::tuning::ReferenceSolver,
+    repeats: usize,
+    held: &mut HeldPlan,
+    observer: StepObserver,
+) -> StepOutcome {
+    let (sol, best) = timed(repeats, || {
+        reference_solver::solve_step(form, input, settings)
+    });
+    let command = if sol.status.is_solved() {
+        held.plan.clone_from(&sol.inputs);
+        held.age = 0;
+        form.first_move(&held.plan)
+    } else {
+        held.age += 1;
+        form.move_at(&held.plan, held.age)
+    };
+    observer(form, input, &sol.inputs, best, sol.iterations);
+    StepOutcome {
+        command,
+        status: sol.status,
+        iterations: sol.iterations,
+        max_slack: sol.max_slack,
+        solve_time_us: best,
+        stats: None,
+    }
 }
 
 /// The classical washout of a run, limited to the hard limits of the run's tuning (the

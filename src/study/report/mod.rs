@@ -212,33 +212,17 @@ fn alg_name(a: Algorithm) -> &'static str {
 
 const ALGORITHMS: [Algorithm; 2] = [Algorithm::Benchmark, Algorithm::FrequencySplitting];
 
-/// Runs the study and writes the report.
-pub fn reproduce(s: &StudySettings) -> Result<Outcome, ReportError> {
-    let started = Instant::now();
-    let dt = s.tuning.dt;
-    let drives: Vec<Drive> = scenario::BUILTIN
-        .iter()
-        .filter_map(|n| scenario::builtin(n, dt))
-        .collect();
-    let base = |algorithm: Algorithm, n: usize| SimConfig {
-        tuning: s.tuning.clone(),
-        solver: s.solver,
-        max_steps: s.quick.then_some(QUICK_STEPS),
-        ..SimConfig::reference(algorithm, n)
-    };
-    // Fail early, before an hour of runs, if the generated solver cannot serve a horizon.
-    if s.solver == SolverKind::Generated {
-        for n in HORIZONS {
-            for a in ALGORITHMS {
-                simulate::generated_solver(&base(a, n))?;
-            }
-        }
-    }
-
-    // The runs, by group.
+/// The study's runs: those that may run side by side (the paper's scenarios on both plants,
+/// the classical washout, the cut-off by spectrum, operation without preview), and the
+/// horizon study, run one at a time for its timing.
+fn study_jobs(
+    drives: &[Drive],
+    base: &dyn Fn(Algorithm, usize) -> SimConfig,
+    dt: f64,
+) -> Result<(Vec<Job>, Vec<Job>), ReportError> {
     let mut parallel: Vec<Job> = Vec::new();
     let mut sequential: Vec<Job> = Vec::new();
-    for d in &drives {
+    for d in drives {
         for a in ALGORITHMS {
             parallel.push(Job {
                 group: "paper",
@@ -314,34 +298,30 @@ pub fn reproduce(s: &StudySettings) -> Result<Outcome, ReportError> {
         }
     }
 
-    let total = (parallel.len() + sequential.len()) as u64;
-    let bar = if s.progress {
-        let b = indicatif::ProgressBar::new(total);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    let tick = || bar.inc(1);
-    let mut done: Vec<Done> = Vec::new();
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    bar.set_message("scenarios, emulator, cut-off, preview");
-    run_jobs(parallel, threads, &tick, &mut done)?;
-    // One at a time, so each run's computation time is its own.
-    bar.set_message("horizon study (one run at a time, for its timing)");
-    run_jobs(sequential, 1, &tick, &mut done)?;
-    bar.finish_and_clear();
+    Ok((parallel, sequential))
+}
 
-    // Files.
-    let out = &s.out;
+/// The study's progress bar over `total` runs, hidden unless `show`.
+fn progress_bar(total: u64, show: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(total);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}",
+    ) {
+        b.set_style(style.progress_chars("=> "));
+    }
+    b
+}
+
+/// Each run's `trace.csv` and `summary.json` under `out/runs/GROUP/ID`, and all summaries in
+/// `out/summaries.json`.
+fn write_runs(out: &Path, done: &[Done]) -> Result<(), ReportError> {
     for sub in ["figures", "tables", "runs"] {
         mkdir(&out.join(sub))?;
     }
-    for d in &done {
+    for d in done {
         let dir = out.join("runs").join(d.group).join(&d.id);
         mkdir(&dir)?;
         trace::write_trace(&dir.join("trace.csv"), &d.result.trace).map_err(|e| io_err(&dir)(e))?;
@@ -352,11 +332,50 @@ pub fn reproduce(s: &StudySettings) -> Result<Outcome, ReportError> {
         .iter()
         .map(|d| serde_json::json!({"group": d.group, "id": d.id, "summary": d.result.summary}))
         .collect();
-    let path = out.join("summaries.json");
     write(
-        &path,
+        &out.join("summaries.json"),
         &serde_json::to_string_pretty(&all).unwrap_or_default(),
-    )?;
+    )
+}
+
+/// Runs the study and writes the report.
+pub fn reproduce(s: &StudySettings) -> Result<Outcome, ReportError> {
+    let started = Instant::now();
+    let dt = s.tuning.dt;
+    let drives: Vec<Drive> = scenario::BUILTIN
+        .iter()
+        .filter_map(|n| scenario::builtin(n, dt))
+        .collect();
+    let base = |algorithm: Algorithm, n: usize| SimConfig {
+        tuning: s.tuning.clone(),
+        solver: s.solver,
+        max_steps: s.quick.then_some(QUICK_STEPS),
+        ..SimConfig::reference(algorithm, n)
+    };
+    // Fail early, before an hour of runs, if the generated solver cannot serve a horizon.
+    if s.solver == SolverKind::Generated {
+        for n in HORIZONS {
+            for a in ALGORITHMS {
+                simulate::generated_solver(&base(a, n))?;
+            }
+        }
+    }
+
+    let (parallel, sequential) = study_jobs(&drives, &base, dt)?;
+    let total = (parallel.len() + sequential.len()) as u64;
+    let bar = progress_bar(total, s.progress);
+    let tick = || bar.inc(1);
+    let mut done: Vec<Done> = Vec::new();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    bar.set_message("scenarios, emulator, cut-off, preview");
+    run_jobs(parallel, threads, &tick, &mut done)?;
+    // One at a time, so each run's computation time is its own.
+    bar.set_message("horizon study (one run at a time, for its timing)");
+    run_jobs(sequential, 1, &tick, &mut done)?;
+    bar.finish_and_clear();
+
+    let out = &s.out;
+    write_runs(out, &done)?;
 
     let find = |group: &str, id: &str| {
         done.iter()
@@ -468,6 +487,71 @@ pub(super) fn perceived_series(
         .collect()
 }
 
+/// The two MPCs' labels in the figures' legends.
+const MPCS: [&str; 2] = ["benchmark", "frequency splitting"];
+
+/// The specific force on axis `ax` and its two parts, each against its reference: the
+/// benchmark's run `b` and frequency splitting's `f`.
+fn force_panels(ax: usize, b: &SimResult, f: &SimResult) -> Vec<Panel> {
+    let (tilt, trans) = if ax == 0 {
+        ("pitch", "surge")
+    } else {
+        ("roll", "sway")
+    };
+    let of = |pick: &dyn Fn(&simulate::TraceRow) -> f64| [series_of(b, pick), series_of(f, pick)];
+    let reference = |label: &str, pick: &dyn Fn(&simulate::TraceRow) -> f64| {
+        Some(Series::dashed(label, colors::REFERENCE, series_of(f, pick)))
+    };
+    let t = "t [s]";
+    vec![
+        Panel::new(
+            "Specific force f",
+            t,
+            "m/s²",
+            both(
+                reference("reference f_ref = k·a_veh", &|r| r.reference[ax].0),
+                MPCS,
+                of(&|r| r.plant[ax].f),
+            ),
+        ),
+        Panel::new(
+            &format!("Tilt part G = g·sin θ ({tilt})"),
+            t,
+            "m/s²",
+            both(
+                reference("Ĝ (low-pass)", &|r| r.reference[ax].2),
+                MPCS,
+                of(&|r| r.plant[ax].g),
+            ),
+        ),
+        Panel::new(
+            &format!("Translational part a ({trans})"),
+            t,
+            "m/s²",
+            both(
+                reference("â (high-pass)", &|r| r.reference[ax].1),
+                MPCS,
+                of(&|r| r.plant[ax].trans.a),
+            ),
+        ),
+    ]
+}
+
+/// The benchmark's and frequency splitting's series of one quantity (`labels`, in their
+/// colours), behind the dashed `reference` where it has one.
+fn both(reference: Option<Series>, labels: [&str; 2], [b, f]: [Vec<(f64, f64)>; 2]) -> Vec<Series> {
+    reference
+        .into_iter()
+        .chain([
+            Series::line(labels[0], colors::BENCHMARK, b),
+            Series::line(labels[1], colors::FS, f),
+        ])
+        .collect()
+}
+
+/// A scenario's figure on one axis: the benchmark and frequency splitting against the
+/// references, the tilt and its rate against the threshold, the translation, and what the
+/// otolith perceives.
 fn scenario_figure(
     path: &Path,
     name: &str,
@@ -478,11 +562,6 @@ fn scenario_figure(
 ) -> Result<(), PlotError> {
     let dt = tuning.dt;
     let axis = ["longitudinal", "lateral"][ax];
-    let (tilt, trans) = if ax == 0 {
-        ("pitch", "surge")
-    } else {
-        ("roll", "sway")
-    };
     // The tuning's tilt-rate threshold, °/s (the paper's 3 by default).
     let omega_lim = tuning.limits.omega_deg_s;
     let omega_title = format!("Tilt rate ω and its {omega_lim} °/s limit");
@@ -492,158 +571,61 @@ fn scenario_figure(
     let perceived =
         |r: &SimResult, pick: &dyn Fn(&simulate::TraceRow) -> f64| perceived_series(&oto, r, pick);
     let t = "t [s]";
-    let panels = vec![
-        Panel::new(
-            "Specific force f",
-            t,
-            "m/s²",
-            vec![
-                Series::dashed(
-                    "reference f_ref = k·a_veh",
-                    colors::REFERENCE,
-                    series_of(f, |r| r.reference[ax].0),
-                ),
-                Series::line(
-                    "benchmark",
-                    colors::BENCHMARK,
-                    series_of(b, |r| r.plant[ax].f),
-                ),
-                Series::line(
-                    "frequency splitting",
-                    colors::FS,
-                    series_of(f, |r| r.plant[ax].f),
-                ),
-            ],
-        ),
-        Panel::new(
-            &format!("Tilt part G = g·sin θ ({tilt})"),
-            t,
-            "m/s²",
-            vec![
-                Series::dashed(
-                    "Ĝ (low-pass)",
-                    colors::REFERENCE,
-                    series_of(f, |r| r.reference[ax].2),
-                ),
-                Series::line(
-                    "benchmark",
-                    colors::BENCHMARK,
-                    series_of(b, |r| r.plant[ax].g),
-                ),
-                Series::line(
-                    "frequency splitting",
-                    colors::FS,
-                    series_of(f, |r| r.plant[ax].g),
-                ),
-            ],
-        ),
-        Panel::new(
-            &format!("Translational part a ({trans})"),
-            t,
-            "m/s²",
-            vec![
-                Series::dashed(
-                    "â (high-pass)",
-                    colors::REFERENCE,
-                    series_of(f, |r| r.reference[ax].1),
-                ),
-                Series::line(
-                    "benchmark",
-                    colors::BENCHMARK,
-                    series_of(b, |r| r.plant[ax].trans.a),
-                ),
-                Series::line(
-                    "frequency splitting",
-                    colors::FS,
-                    series_of(f, |r| r.plant[ax].trans.a),
-                ),
-            ],
-        ),
+    let of = |pick: &dyn Fn(&simulate::TraceRow) -> f64| [series_of(b, pick), series_of(f, pick)];
+    let mut omega = both(
+        None,
+        ["ω_b", "ω_f-s"],
+        of(&|r| r.plant[ax].tilt.v.to_degrees()),
+    );
+    omega.push(Series::dashed(
+        &omega_band,
+        colors::LIMIT,
+        limit(f, omega_lim),
+    ));
+    omega.push(Series::dashed("", colors::LIMIT, limit(f, -omega_lim)));
+    let mut panels = force_panels(ax, b, f);
+    panels.extend([
         Panel::new(
             "Tilt θ",
             t,
             "°",
-            vec![
-                Series::line(
-                    "θ_b",
-                    colors::BENCHMARK,
-                    series_of(b, |r| r.plant[ax].tilt.p.to_degrees()),
-                ),
-                Series::line(
-                    "θ_f-s",
-                    colors::FS,
-                    series_of(f, |r| r.plant[ax].tilt.p.to_degrees()),
-                ),
-            ],
+            both(
+                None,
+                ["θ_b", "θ_f-s"],
+                of(&|r| r.plant[ax].tilt.p.to_degrees()),
+            ),
         ),
-        Panel::new(
-            &omega_title,
-            t,
-            "°/s",
-            vec![
-                Series::line(
-                    "ω_b",
-                    colors::BENCHMARK,
-                    series_of(b, |r| r.plant[ax].tilt.v.to_degrees()),
-                ),
-                Series::line(
-                    "ω_f-s",
-                    colors::FS,
-                    series_of(f, |r| r.plant[ax].tilt.v.to_degrees()),
-                ),
-                Series::dashed(&omega_band, colors::LIMIT, limit(f, omega_lim)),
-                Series::dashed("", colors::LIMIT, limit(f, -omega_lim)),
-            ],
-        ),
+        Panel::new(&omega_title, t, "°/s", omega),
         Panel::new(
             "Displacement s",
             t,
             "m",
-            vec![
-                Series::line(
-                    "s_b",
-                    colors::BENCHMARK,
-                    series_of(b, |r| r.plant[ax].trans.p),
-                ),
-                Series::line("s_f-s", colors::FS, series_of(f, |r| r.plant[ax].trans.p)),
-            ],
+            both(None, ["s_b", "s_f-s"], of(&|r| r.plant[ax].trans.p)),
         ),
         Panel::new(
             "Velocity v",
             t,
             "m/s",
-            vec![
-                Series::line(
-                    "v_b",
-                    colors::BENCHMARK,
-                    series_of(b, |r| r.plant[ax].trans.v),
-                ),
-                Series::line("v_f-s", colors::FS, series_of(f, |r| r.plant[ax].trans.v)),
-            ],
+            both(None, ["v_b", "v_f-s"], of(&|r| r.plant[ax].trans.v)),
         ),
         Panel::new(
             "Perceived specific force (otolith model)",
             t,
             "m/s²",
-            vec![
-                Series::dashed(
+            both(
+                Some(Series::dashed(
                     "vehicle (f_ref)",
                     colors::REFERENCE,
                     perceived(f, &|r| r.reference[ax].0),
-                ),
-                Series::line(
-                    "benchmark",
-                    colors::BENCHMARK,
+                )),
+                MPCS,
+                [
                     perceived(b, &|r| r.plant[ax].f),
-                ),
-                Series::line(
-                    "frequency splitting",
-                    colors::FS,
                     perceived(f, &|r| r.plant[ax].f),
-                ),
-            ],
+                ],
+            ),
         ),
-    ];
+    ]);
     plot::figure(
         path,
         &format!(
