@@ -7,6 +7,7 @@
 //!   OutSim) and how each maps to the vehicle-frame accelerations;
 //! - [`controller`]: the deterministic core, a function of (input samples, clock ticks):
 //!   watchdog, fade, references without preview, the generated solver, the command;
+//! - [`settings`]: the live loop's settings;
 //! - [`serve`]: the thin socket-and-clock shell around it;
 //! - [`summary`]: the run's `summary.json`;
 //! - [`replay`]: a drive streamed as `MCA1` in real time.
@@ -15,9 +16,11 @@ pub mod controller;
 pub mod packet;
 pub mod replay;
 pub mod serve;
+pub mod settings;
 pub mod summary;
 pub mod telemetry;
 
-pub use controller::{Arrival, LiveController, LiveSettings, NeutralTolerance, Resample};
+pub use controller::{Arrival, LiveController};
 pub use packet::{LiveStatus, PlatformCommand, Sample};
+pub use settings::{LiveSettings, NeutralTolerance, Resample};
 pub use telemetry::InputFormat;
