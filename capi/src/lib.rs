@@ -261,15 +261,7 @@ fn output(o: &StepOutput<McaReal>) -> McaStepOutput {
     } = o.stats;
     McaStepOutput {
         command: o.command,
-        status: match o.status {
-            StepStatus::Solved => McaStepStatus::Solved,
-            StepStatus::SolvedInaccurate => McaStepStatus::SolvedInaccurate,
-            StepStatus::Relaxed => McaStepStatus::Relaxed,
-            StepStatus::Suboptimal => McaStepStatus::Suboptimal,
-            StepStatus::IterationCap => McaStepStatus::IterationCap,
-            StepStatus::Infeasible => McaStepStatus::Infeasible,
-            StepStatus::NumericalTrouble => McaStepStatus::NumericalTrouble,
-        },
+        status: McaStepStatus::from(o.status),
         stats: McaStepStats {
             path: match path {
                 Path::Shifted => McaPath::Shifted,
@@ -422,14 +414,22 @@ pub extern "C" fn mca_result_name(result: u32) -> *const c_char {
 /// `"unknown"` for a value out of range). The string is static.
 #[no_mangle]
 pub extern "C" fn mca_status_name(status: u32) -> *const c_char {
-    c_str(match status {
-        0 => b"solved\0",
-        1 => b"solved_inaccurate\0",
-        2 => b"relaxed\0",
-        3 => b"suboptimal\0",
-        4 => b"iteration_cap\0",
-        5 => b"infeasible\0",
-        6 => b"numerical_trouble\0",
-        _ => b"unknown\0",
+    status_of_code(status)
+        .map_or(c"unknown", StepStatus::as_c_str)
+        .as_ptr()
+}
+
+/// The runtime's status of a C status code ([`McaStepStatus`]'s values, the inverse of its
+/// `From<StepStatus>`).
+fn status_of_code(code: u32) -> Option<StepStatus> {
+    Some(match code {
+        0 => StepStatus::Solved,
+        1 => StepStatus::SolvedInaccurate,
+        2 => StepStatus::Relaxed,
+        3 => StepStatus::Suboptimal,
+        4 => StepStatus::IterationCap,
+        5 => StepStatus::Infeasible,
+        6 => StepStatus::NumericalTrouble,
+        _ => return None,
     })
 }

@@ -4,6 +4,7 @@
 //! value is then an error result, not undefined behaviour); those it gets back are C enums.
 
 use crate::McaReal;
+use mca_runtime::StepStatus;
 
 /// Degrees of freedom per axis of the platform state: s, v, a, θ, ω, α.
 pub const MCA_STATE_PER_AXIS: usize = 6;
@@ -67,6 +68,20 @@ pub enum McaStepStatus {
     /// A non-finite state or reference, or an invalid call: zero jerk limited to the next
     /// state's limits where the state is known; the next step starts cold.
     NumericalTrouble = 6,
+}
+
+impl From<StepStatus> for McaStepStatus {
+    fn from(s: StepStatus) -> Self {
+        match s {
+            StepStatus::Solved => McaStepStatus::Solved,
+            StepStatus::SolvedInaccurate => McaStepStatus::SolvedInaccurate,
+            StepStatus::Relaxed => McaStepStatus::Relaxed,
+            StepStatus::Suboptimal => McaStepStatus::Suboptimal,
+            StepStatus::IterationCap => McaStepStatus::IterationCap,
+            StepStatus::Infeasible => McaStepStatus::Infeasible,
+            StepStatus::NumericalTrouble => McaStepStatus::NumericalTrouble,
+        }
+    }
 }
 
 /// Which path ended a step.

@@ -43,14 +43,22 @@ impl StepStatus {
 
     /// A short lower-case name, as written to traces and summaries.
     pub const fn as_str(self) -> &'static str {
+        match self.as_c_str().to_str() {
+            Ok(name) => name,
+            Err(_) => "",
+        }
+    }
+
+    /// [`StepStatus::as_str`]'s name as a NUL-terminated string, for C callers.
+    pub const fn as_c_str(self) -> &'static core::ffi::CStr {
         match self {
-            StepStatus::Solved => "solved",
-            StepStatus::SolvedInaccurate => "solved_inaccurate",
-            StepStatus::Relaxed => "relaxed",
-            StepStatus::Suboptimal => "suboptimal",
-            StepStatus::IterationCap => "iteration_cap",
-            StepStatus::Infeasible => "infeasible",
-            StepStatus::NumericalTrouble => "numerical_trouble",
+            StepStatus::Solved => c"solved",
+            StepStatus::SolvedInaccurate => c"solved_inaccurate",
+            StepStatus::Relaxed => c"relaxed",
+            StepStatus::Suboptimal => c"suboptimal",
+            StepStatus::IterationCap => c"iteration_cap",
+            StepStatus::Infeasible => c"infeasible",
+            StepStatus::NumericalTrouble => c"numerical_trouble",
         }
     }
 }
