@@ -16,11 +16,10 @@ use crate::scenario::Drive;
 use crate::split::{self, AxisReference};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use mca_runtime::solver::Settings;
-use mca_runtime::StepStatus;
 use std::time::Instant;
 
 pub use super::config::{Compensation, Cueing, PlantKind, SimConfig, SolverKind};
-pub use super::step_record::TraceRow;
+pub use super::step_record::{StepOutcome, TraceRow};
 
 /// A feature the requested configuration needs is not in this build.
 #[derive(Debug, thiserror::Error)]
@@ -272,17 +271,8 @@ fn run<P: Plant>(
                 observer,
             )
         };
-        trace.push(TraceRow {
-            t: drive.t0 + i as f64 * drive.dt,
-            reference: [at(&refs[0], i), at(&refs[1], i)],
-            plant: out,
-            input: step.command,
-            solve_time_us: step.solve_time_us,
-            iterations: step.iterations,
-            status: step.status,
-            max_slack: step.max_slack,
-            stats: step.stats,
-        });
+        let t = drive.t0 + i as f64 * drive.dt;
+        trace.push(step.row(t, [at(&refs[0], i), at(&refs[1], i)], out));
         plant.step(step.command);
     }
     let mut summary = metrics::summarize(drive, cfg, k, &trace, usage(&plant.plant));
@@ -290,20 +280,6 @@ fn run<P: Plant>(
         summary.limited_steps = Some(limited_steps);
     }
     SimResult { trace, summary }
-}
-
-/// What one step of the loop gave: the command applied and how it was reached.
-struct StepOutcome {
-    /// Jerks `[j, j_ang]` per axis.
-    command: [[f64; 2]; 2],
-    status: StepStatus,
-    iterations: u32,
-    /// The largest tilt-rate slack of the plan, rad/s (0 without the soft bound).
-    max_slack: f64,
-    /// The least time of the step's repeats, µs.
-    solve_time_us: f64,
-    /// The generated solver's statistics.
-    stats: Option<mca_runtime::StepStats>,
 }
 
 /// The reference path's last solved plan and the samples since (its fallback).
@@ -342,18 +318,7 @@ fn classical_step(
             best = best.min(timed(1, || again.step(f_hat, x0)).1);
         }
     }
-    let outcome = StepOutcome {
-        command: step.command,
-        status: if step.feasible {
-            StepStatus::Solved
-        } else {
-            StepStatus::Infeasible
-        },
-        iterations: 0,
-        max_slack: 0.0,
-        solve_time_us: best,
-        stats: None,
-    };
+    let outcome = StepOutcome::classical(step.command, step.feasible, best);
     (outcome, step.limited)
 }
 
@@ -367,11 +332,7 @@ fn online_step(
     observer: StepObserver,
 ) -> StepOutcome {
     let step = solver.step_repeated(input, repeats);
-    let max_slack = if form.soft_tilt_rate {
-        tilt_rate_excess(form, input, solver.plan())
-    } else {
-        0.0
-    };
+    let max_slack = planned_slack(form, input, solver.plan());
     observer(
         form,
         input,
@@ -379,13 +340,15 @@ fn online_step(
         step.solve_time_us,
         step.iterations,
     );
-    StepOutcome {
-        command: step.command,
-        status: step.status,
-        iterations: step.iterations,
-        max_slack,
-        solve_time_us: step.solve_time_us,
-        stats: Some(step.stats),
+    StepOutcome::online(step, max_slack)
+}
+
+/// The tilt-rate slack `plan` uses under the soft bound (0 with the bound hard).
+pub fn planned_slack(form: &Formulation, input: &StepInput, plan: &[f64]) -> f64 {
+    if form.soft_tilt_rate {
+        tilt_rate_excess(form, input, plan)
+    } else {
+        0.0
     }
 }
 

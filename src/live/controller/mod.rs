@@ -40,10 +40,9 @@ use crate::hexapod::{Geometry, Hexapod, Pose};
 use crate::online::OnlineSolver;
 use crate::plant::{AxisOutput, ModelPlant, Plant};
 use crate::preview::RunningScale;
-use crate::simulate::{self, Cueing, NotAvailable, SimConfig, TraceRow};
+use crate::simulate::{self, Cueing, NotAvailable, SimConfig, StepOutcome, TraceRow};
 use mca_codegen::{Algorithm, AxisPreview, Formulation, StepInput};
 use mca_runtime::{Chain, ChainState, GRAVITY};
-use mca_runtime::{StepStats, StepStatus};
 use std::time::Instant;
 
 /// A sample with its arrival time on the controller's clock.
@@ -106,16 +105,6 @@ enum Engine {
         /// Whether the last step was solved by `returning`.
         was_returning: bool,
     },
-}
-
-/// One step of the engine.
-struct EngineStep {
-    command: [[f64; 2]; 2],
-    status: StepStatus,
-    solve_time_us: f64,
-    iterations: u32,
-    stats: Option<StepStats>,
-    max_slack: f64,
 }
 
 /// The live controller (see the module documentation).
@@ -355,17 +344,7 @@ impl LiveController {
         self.seq = self.seq.wrapping_add(1);
         LiveStep {
             command,
-            row: TraceRow {
-                t: now,
-                reference,
-                plant: before,
-                input: step.command,
-                solve_time_us: step.solve_time_us,
-                iterations: step.iterations,
-                status: step.status,
-                max_slack: step.max_slack,
-                stats: step.stats,
-            },
+            row: step.row(now, reference, before),
             a_veh,
             gain: self.gain,
             scale: self.k,
@@ -375,7 +354,7 @@ impl LiveController {
 
     /// The engine's step on `input` (the present cue first in its preview): the cueing
     /// algorithm's while `tracking`, else the return to neutral's.
-    fn solve(&mut self, input: &StepInput, tracking: bool) -> EngineStep {
+    fn solve(&mut self, input: &StepInput, tracking: bool) -> StepOutcome {
         let form = &self.form;
         match &mut self.engine {
             Engine::Classical {
@@ -399,18 +378,11 @@ impl LiveController {
                 let started = Instant::now();
                 let f_hat = [input.preview[0].f[0], input.preview[1].f[0]];
                 let step = washout.step(f_hat, &input.x0);
-                EngineStep {
-                    command: step.command,
-                    status: if step.feasible {
-                        StepStatus::Solved
-                    } else {
-                        StepStatus::Infeasible
-                    },
-                    solve_time_us: started.elapsed().as_secs_f64() * 1e6,
-                    iterations: 0,
-                    stats: None,
-                    max_slack: 0.0,
-                }
+                StepOutcome::classical(
+                    step.command,
+                    step.feasible,
+                    started.elapsed().as_secs_f64() * 1e6,
+                )
             }
             Engine::Mpc {
                 solver,
@@ -503,21 +475,10 @@ impl LiveController {
 }
 
 /// One step of an MPC solver, with the tilt-rate slack it planned in soft mode.
-fn mpc_step(form: &Formulation, solver: &mut dyn OnlineSolver, input: &StepInput) -> EngineStep {
+fn mpc_step(form: &Formulation, solver: &mut dyn OnlineSolver, input: &StepInput) -> StepOutcome {
     let step = solver.step(input);
-    let max_slack = if form.soft_tilt_rate {
-        simulate::tilt_rate_excess(form, input, solver.plan())
-    } else {
-        0.0
-    };
-    EngineStep {
-        command: step.command,
-        status: step.status,
-        solve_time_us: step.solve_time_us,
-        iterations: step.iterations,
-        stats: Some(step.stats),
-        max_slack,
-    }
+    let max_slack = simulate::planned_slack(form, input, solver.plan());
+    StepOutcome::online(step, max_slack)
 }
 
 #[cfg(test)]
