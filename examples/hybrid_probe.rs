@@ -6,7 +6,7 @@
 //! tolerances), `SHOW=n` (print the rounds of some steps that took n solves or more),
 //! `REPEAT=r` (each step's time is the least of r runs from the same state), `CSV=path` (one
 //! row per step: time, work units and what they were charged for); with `F32=1` the f32
-//! solver, and `SHOW_AT=i` prints the rounds of step i.
+//! solver; `SHOW_AT=i` prints the rounds of step i.
 use mca::plant::{ModelPlant, Plant};
 use mca::{reference_solver, scenario, split};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
@@ -64,6 +64,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     // (µs, step, work units, status and path): the slowest steps and their price per unit.
     let mut slowest: Vec<(f64, usize, u32, String)> = vec![];
     let mut joint = 0usize;
+    let (mut certificates, mut certified) = (0usize, 0usize);
     let mut admm_iters = 0usize;
     let mut work = vec![];
     let mut last_disc = [0usize; 10];
@@ -132,6 +133,8 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
             .entry(format!("{:?}", step.stats.path))
             .or_insert(0usize) += 1;
         joint += step.stats.refine.joint_solves as usize;
+        certificates += step.stats.refine.certificates as usize;
+        certified += step.stats.refine.certified as usize;
         hits += step.stats.shifted_hit as usize;
         if !step.status.is_solved() || step.stats.refine.solves >= show {
             fails += !step.status.is_solved() as usize;
@@ -140,6 +143,12 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
                 for r in solver.rounds() {
                     println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
                 }
+            }
+        }
+        if std::env::var("SHOW_AT").is_ok_and(|v| v.parse() == Ok(i)) {
+            println!("step {i}: {:?} {:?}", step.status, step.stats);
+            for r in solver.rounds() {
+                println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
             }
         }
         if every > 0 && i % every == 0 && step.status.is_solved() {
@@ -185,7 +194,7 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     let q = |v: &Vec<u32>, p: f64| v[((v.len() - 1) as f64 * p) as usize];
     let qt = |p: f64| times[((times.len() - 1) as f64 * p) as usize];
     println!(
-        "{name} N={N} {} soft={soft}: steps {} shifted hits {hits} fails {fails}; solves median {} p99 {} max {}; joint {joint}; time median {:.1} p99 {:.1} max {:.1} us; worst gap {worst_gap:.2e} viol {worst_viol:.2e}",
+        "{name} N={N} {} soft={soft}: steps {} shifted hits {hits} fails {fails}; solves median {} p99 {} max {}; joint {joint}; certificates {certificates} certified {certified}; time median {:.1} p99 {:.1} max {:.1} us; worst gap {worst_gap:.2e} viol {worst_viol:.2e}",
         alg.as_str(),
         drive.len(),
         q(&solves, 0.5),

@@ -1,10 +1,11 @@
 //! The generated solver against what it must equal: the hand-built data, the reference solver
 //! (Clarabel) on the same QPs, and the runtime's own structural identities.
 //!
-//! The claim checked against Clarabel: on every sampled step of the paper's scenarios the
-//! hybrid's status is `Solved` (the complete KKT check passed), its objective is at most
-//! 1e-6 relative plus 1e-9 above Clarabel's and at most Clarabel's own absolute gap (1e-8)
-//! below it, and its plan violates no constraint by more than 1e-7.
+//! The claim checked against Clarabel: on every sampled step of the paper's scenarios, and on
+//! every step whose plan was certified rather than passing the complete KKT check (the
+//! refinement's certified acceptance), the hybrid's status is `Solved`, its objective is at
+//! most 1e-6 relative plus 1e-9 above Clarabel's and at most Clarabel's own absolute gap
+//! (1e-8) below it, and its plan violates no constraint by more than 1e-7.
 
 use mca::online;
 use mca::plant::{ModelPlant, Plant};
@@ -59,8 +60,9 @@ fn generated_data_equals_hand_built_data_bit_for_bit() {
     }
 }
 
-/// Drives the loop with the generated solver and checks a sample of its QPs with Clarabel.
-fn check_against_reference(name: &str, alg: Algorithm, every: usize) {
+/// Drives the loop with the generated solver and checks a sample of its QPs, and every
+/// certified one, with Clarabel; returns how many certified steps were checked.
+fn check_against_reference(name: &str, alg: Algorithm, every: usize) -> usize {
     let t = tuning();
     let n = 40;
     let drive = scenario::builtin(name, t.dt).unwrap();
@@ -68,7 +70,7 @@ fn check_against_reference(name: &str, alg: Algorithm, every: usize) {
     let form = Formulation::new(&t, alg, n);
     let mut solver = online::generated(alg.as_str(), n, Settings::default()).unwrap();
     let mut plant = ModelPlant::new(t.dt);
-    let mut checked = 0;
+    let (mut checked, mut certified) = (0, 0);
     for i in 0..drive.len() {
         let out = plant.output();
         let input = StepInput {
@@ -76,7 +78,8 @@ fn check_against_reference(name: &str, alg: Algorithm, every: usize) {
             preview: [refs[0].preview(i, n), refs[1].preview(i, n)],
         };
         let step = solver.step(&input);
-        if i % every == 0 {
+        let sampled = i % every == 0;
+        if sampled || step.stats.refine.certified {
             // Clarabel on the condensed form, the very variables the generated solver has (the
             // sparse form's optimum sits up to 2e-6 relative low on some slalom steps: its
             // dynamics rows hold only to its tolerance).
@@ -91,11 +94,13 @@ fn check_against_reference(name: &str, alg: Algorithm, every: usize) {
             let what = format!("{name} {} step {i}", alg.as_str());
             assert_eq!(step.status, StepStatus::Solved, "{what}: {:?}", step.stats);
             assert_exact(&qp, solver.plan(), r.objective, &what);
-            checked += 1;
+            checked += sampled as usize;
+            certified += step.stats.refine.certified as usize;
         }
         plant.step(step.command);
     }
     assert_eq!(checked, drive.len().div_ceil(every), "{name}");
+    certified
 }
 
 /// The claim: objective within 1e-6 relative plus 1e-9 above Clarabel's (at most Clarabel's
@@ -116,20 +121,26 @@ fn assert_exact(qp: &mca_codegen::ConeQp, z: &[f64], best: f64, what: &str) {
 
 #[test]
 fn objective_and_feasibility_match_clarabel_on_the_step() {
-    check_against_reference("step", Algorithm::FrequencySplitting, 25);
-    check_against_reference("step", Algorithm::Benchmark, 25);
+    let certified = check_against_reference("step", Algorithm::FrequencySplitting, 25)
+        + check_against_reference("step", Algorithm::Benchmark, 25);
+    println!("step: {certified} certified steps checked");
+    assert!(certified > 0, "no certified step on the step");
 }
 
 #[test]
 fn objective_and_feasibility_match_clarabel_on_the_multisine() {
-    check_against_reference("multisine", Algorithm::FrequencySplitting, 40);
-    check_against_reference("multisine", Algorithm::Benchmark, 40);
+    let certified = check_against_reference("multisine", Algorithm::FrequencySplitting, 40)
+        + check_against_reference("multisine", Algorithm::Benchmark, 40);
+    println!("multisine: {certified} certified steps checked");
+    assert!(certified > 0, "no certified step on the multisine");
 }
 
 #[test]
 fn objective_and_feasibility_match_clarabel_on_the_slalom() {
-    check_against_reference("slalom", Algorithm::FrequencySplitting, 50);
-    check_against_reference("slalom", Algorithm::Benchmark, 50);
+    let certified = check_against_reference("slalom", Algorithm::FrequencySplitting, 50)
+        + check_against_reference("slalom", Algorithm::Benchmark, 50);
+    println!("slalom: {certified} certified steps checked");
+    assert!(certified > 0, "no certified step on the slalom");
 }
 
 #[test]

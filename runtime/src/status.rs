@@ -5,8 +5,9 @@
 /// A step always returns a command; the status says how much to trust it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum StepStatus {
-    /// The optimum's first move: the plan passed the complete KKT check (hybrid), or met the
-    /// solver's own tolerances (ADMM alone, Clarabel).
+    /// The optimum's first move: the plan passed the complete KKT check or was certified
+    /// within the solver's promise (hybrid: `KktTolerances`), or met the solver's own
+    /// tolerances (ADMM alone, Clarabel).
     Solved,
     /// The solver met relaxed tolerances only: Clarabel's `AlmostSolved`, or the hybrid's
     /// ADMM fallback at its own tolerances (primal 5e-6 in the rows' units by default) when

@@ -159,6 +159,10 @@ pub struct GeneratedWork {
     pub admm_iterations_max: u32,
     /// Steps on which the work budget ran out.
     pub budget_exhausted: usize,
+    /// Solved steps whose plan was certified (within the certified tolerances of
+    /// `mca_runtime::solver::kkt::KktTolerances`: a small violation, and the objective shown
+    /// near the optimum) rather than passing the complete KKT check at its tighter ones.
+    pub certified: usize,
     /// Steps per path that ended them (`shifted`, `table`, `refined`, `admm_refined`, `admm`,
     /// `unfinished`, `fault`).
     pub paths: BTreeMap<String, usize>,
@@ -194,6 +198,7 @@ impl GeneratedWork {
             admm_iterations_p99: quantile(&admm, 0.99),
             admm_iterations_max: stats.iter().map(|s| s.admm_iterations).max().unwrap_or(0),
             budget_exhausted: stats.iter().filter(|s| s.budget_exhausted).count(),
+            certified: stats.iter().filter(|s| s.refine.certified).count(),
             paths,
         }
     }

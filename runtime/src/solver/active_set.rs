@@ -9,7 +9,8 @@
 //! the kept factors while that converges (`CHORDS`, `CHORD_GAIN`). Every round is charged
 //! to the step's [`Budget`].
 
-use super::budget::{plan_tail_cost, Budget};
+use super::budget::{plan_tail_cost, stationarity_cost, Budget};
+use super::certificate;
 use super::dense::ChainModel;
 use super::equality_lq::LqError;
 use super::kkt::{self, signed_multiplier, Kkt, KktTolerances, Limit, StepSize};
@@ -46,6 +47,11 @@ pub struct RefineCounts {
     pub resolves: u32,
     /// The backward-pass stages of all solves, and the equalities they held.
     pub factored: FactorCounts,
+    /// Duality-gap bounds computed ([`certificate`]).
+    pub certificates: u32,
+    /// Whether the refinement ended on a certified plan (one that missed the KKT check's dual
+    /// or stationarity tolerance, shown optimal to the solver's promise by the bound).
+    pub certified: bool,
 }
 
 /// Rounds of the last working sets remembered to notice a cycle.
@@ -62,6 +68,11 @@ const CHORDS: u32 = 4;
 /// A turn re-solved on kept factors must cut the KKT residual by this factor, or the next
 /// round is a full solve (a chord step costs about a third of one).
 const CHORD_GAIN: f64 = 4.0;
+/// The step's plan solve from which a plan that misses the KKT check may be certified by the
+/// duality-gap bound ([`certificate`]), once per step: a bound costs about half a two-axis
+/// solve, more than the first rounds' turns and steps usually need to finish, and one that
+/// fails says that the wrong-signed multipliers still matter.
+const CERTIFY_FROM: u32 = 3;
 /// Rounds of a step kept in the diagnostic log.
 pub const LOG: usize = 32;
 
@@ -177,6 +188,78 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             }
         }
         kkt
+    }
+
+    /// Whether the current plan (of `ws`), which misses the KKT check, is optimal to the
+    /// solver's promise. Its violation must be at most `tol.certified_violation`; then
+    /// either every multiplier has its sign and stationarity holds to `tol` (the plan is the
+    /// exact optimum of the problem with the limits it crosses moved out by at most that
+    /// much), or, in hard tilt-rate mode from the step's `CERTIFY_FROM`-th plan solve and
+    /// once per step, its objective is within `tol.certified_gap` of the duality-gap bound
+    /// ([`certificate::dual_bound`], charged to the budget: `Err` when it does not fit).
+    fn certifies(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        chain: &ChainModel<T>,
+        ws: &WorkingSet<N>,
+        tol: &KktTolerances<T>,
+        budget: &mut Budget,
+        counts: &mut RefineCounts,
+    ) -> Result<bool, Outcome> {
+        if tol.certified_gap <= T::ZERO || self.kkt.violation > tol.certified_violation {
+            return Ok(false);
+        }
+        let plan = &self.plans[self.current];
+        if self.kkt.dual <= tol.dual {
+            if !budget.take(stationarity_cost(N)) {
+                return Err(Outcome::Budget);
+            }
+            let stationary = kkt::stationarity(sp, chain, ws, plan) <= tol.stationarity;
+            counts.certified = stationary;
+            return Ok(stationary);
+        }
+        if sp.soft || counts.solves + counts.resolves < CERTIFY_FROM || counts.certificates > 0 {
+            return Ok(false);
+        }
+        if !budget.take(plan_tail_cost(N, false)) {
+            return Err(Outcome::Budget);
+        }
+        counts.certificates += 1;
+        let plan = &self.plans[self.current];
+        let bound = match certificate::dual_bound(
+            &mut self.solver,
+            sp,
+            ws,
+            plan,
+            budget,
+            &mut counts.factored,
+        ) {
+            Ok(b) => b,
+            Err(LqError::OutOfBudget) => return Err(Outcome::Budget),
+            Err(_) => return Ok(false),
+        };
+        let f = sp.objective(&plan.u, &plan.x);
+        let certified = f - bound <= tol.certified_gap * (f.abs() + T::of(1e-9));
+        counts.certified = certified;
+        Ok(certified)
+    }
+
+    /// Ends the refinement on a certified plan. The working set it leaves for the next
+    /// step's candidate is the one the next round would have solved (the primal-dual step
+    /// from this plan): a certified plan may still hold or free a limit that the exact
+    /// optimum would not, and the shifted candidate inherits that.
+    fn certified(
+        &self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &mut WorkingSet<N>,
+        lin: &mut DiscLinearization<T, N>,
+        tol: &KktTolerances<T>,
+    ) -> Outcome {
+        let plan = &self.plans[self.current];
+        let before = *ws;
+        kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::All);
+        take_new_half_planes(ws, &before, lin, plan);
+        Outcome::Optimal
     }
 
     /// Solves `ws` into a free buffer (charged to the budget) and checks it; `Ok(buffer)`,
@@ -307,6 +390,11 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             if self.kkt.holds(tol) {
                 return Outcome::Optimal;
             }
+            match self.certifies(sp, chain, ws, tol, budget, counts) {
+                Ok(true) => return self.certified(sp, ws, lin, tol),
+                Ok(false) => {}
+                Err(e) => return e,
+            }
             let plan = &self.plans[self.current];
             let turned = turn(ws, lin, plan, tol);
             let before = *ws;
@@ -389,6 +477,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         let mut used = 0;
         // Whether the next re-solve is a turn alone, on kept factors.
         let mut chord = false;
+        // Whether the current plan is new since the last certificate's chance.
+        let mut fresh = false;
         while used < rounds {
             if resolve {
                 used += 1;
@@ -407,9 +497,18 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 self.record(ws, false, true);
                 resolve = false;
                 pending = None;
+                fresh = true;
             }
             if self.kkt.holds(tol) && pending.is_none() {
                 return Outcome::Optimal;
+            }
+            if fresh && pending.is_none() {
+                fresh = false;
+                match self.certifies(sp, chain, ws, tol, budget, counts) {
+                    Ok(true) => return self.certified(sp, ws, lin, tol),
+                    Ok(false) => {}
+                    Err(e) => return e,
+                }
             }
             let plan = &self.plans[self.current];
             if pending.is_none() && self.kkt.dual > tol.dual {
@@ -493,6 +592,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                     self.kkt = kkt_full;
                     self.record(ws, false, true);
                     pending = None;
+                    fresh = true;
                 }
                 Some(limit) => {
                     // Partial step: move to the sign change, drop the limit, keep the added

@@ -40,6 +40,20 @@ pub const fn resolve_cost(n: usize) -> Cost {
     Cost(14 * n as u32)
 }
 
+/// The backward pass's vector part alone over `n` stages of one axis without equalities (the
+/// certificate's bound, [`super::certificate`]): 6/16 of a unit per stage, priced from the
+/// two-axis pass's 14/16 for half the state and no eliminations, not fitted.
+pub const fn axis_resolve_cost(n: usize) -> Cost {
+    Cost(6 * n as u32)
+}
+
+/// The KKT check's stationarity sweep alone over `n` stages of both axes (where a plan that
+/// crossed a limit is certified, [`super::active_set`]): 8/16 of a unit per stage, about a
+/// third of a plan's tail, priced from its share of the check's instructions, not fitted.
+pub const fn stationarity_cost(n: usize) -> Cost {
+    Cost(8 * n as u32)
+}
+
 /// The rest of one plan solve over `n` stages: the forward sweeps, the plan's rows and the
 /// complete KKT check, of both axes together (`joint`, 30/16 of a unit per stage) or axis by
 /// axis (23/16).

@@ -38,24 +38,38 @@ pub struct KktTolerances<T> {
     /// Stationarity: the largest residual `|R u_k + Bᵀλ_{k+1}|` as a fraction of the sum of
     /// its terms' magnitudes (what rounding in that sum can explain).
     pub stationarity: T,
+    /// Certified acceptance ([`super::certificate`]), for a plan that misses the dual or
+    /// stationarity tolerance: its worst violation, in each limit's own unit (m, m/s, m/s²,
+    /// rad, rad/s), at most this ...
+    pub certified_violation: T,
+    /// ... and its objective above the optimum by at most this fraction of it, as the
+    /// duality-gap bound shows. Zero turns certified acceptance off.
+    pub certified_gap: T,
 }
 
 impl<T: Real> KktTolerances<T> {
-    /// f64 (where `T` resolves 1 + 1e-10): primal 1e-9, dual 1e-9, stationarity 1e-8;
+    /// f64 (where `T` resolves 1 + 1e-10): primal 1e-9, dual 1e-9, stationarity 1e-8,
+    /// certified acceptance at a violation of 5e-8 and a gap of 1e-7 (half and a tenth of
+    /// what the solver promises: violation 1e-7, objective within 1e-6 of the optimum);
     /// f32: primal 2e-5, dual 1e-4, stationarity 1e-3 (a few hundred rounding units of the
-    /// recursion over the horizon).
+    /// recursion over the horizon), no certified acceptance (the bound is a difference of two
+    /// objectives, which f32 does not resolve to 1e-7).
     pub fn for_precision() -> Self {
         if T::ONE + T::of(1e-10) != T::ONE {
             Self {
                 primal: T::of(1e-9),
                 dual: T::of(1e-9),
                 stationarity: T::of(1e-8),
+                certified_violation: T::of(5e-8),
+                certified_gap: T::of(1e-7),
             }
         } else {
             Self {
                 primal: T::of(2e-5),
                 dual: T::of(1e-4),
                 stationarity: T::of(1e-3),
+                certified_violation: T::ZERO,
+                certified_gap: T::ZERO,
             }
         }
     }
@@ -75,6 +89,8 @@ pub struct Kkt<T> {
     pub mu_scale: T,
     /// Of the primal residual: the held disc stages' distance from the circle.
     pub off_circle: T,
+    /// The worst primal violation in each limit's own unit (m for the disc).
+    pub violation: T,
 }
 
 impl<T: Real> Kkt<T> {
@@ -129,11 +145,13 @@ pub fn check<T: Real, const N: usize>(
         let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
         let outside = (norm - radius) * inv_radius;
         up(&mut out.primal, outside);
+        up(&mut out.violation, norm - radius);
         if !ws.disc[k] {
             up(&mut crossed, outside);
         } else {
             let off = (norm - radius).abs() * inv_radius;
             up(&mut out.off_circle, off);
+            up(&mut out.violation, (norm - radius).abs());
             up(&mut out.primal, off);
             up(&mut mu_scale, plan.nu[k].abs());
             up(&mut wrong, -plan.nu[k]);
@@ -164,6 +182,7 @@ pub fn check<T: Real, const N: usize>(
                     yr.abs() - b
                 };
                 up(&mut out.primal, v * inv[r]);
+                up(&mut out.violation, v);
             }
         }
     }
@@ -181,7 +200,7 @@ pub fn check<T: Real, const N: usize>(
 /// the terms' magnitudes (`|R u_k| + |B|ᵀ λ̄_{k+1}`, with λ̄ the costate recursion run on
 /// absolute values): a normwise backward error, which the cancellation between the cost and
 /// constraint terms cannot inflate.
-fn stationarity<T: Real, const N: usize>(
+pub fn stationarity<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
     chain: &ChainModel<T>,
     ws: &WorkingSet<N>,

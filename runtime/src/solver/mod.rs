@@ -24,6 +24,7 @@
 pub mod active_set;
 pub mod admm;
 pub mod budget;
+pub mod certificate;
 pub mod dense;
 pub mod equality_lq;
 pub mod kkt;

@@ -207,7 +207,7 @@ impl FactorCounts {
     /// Takes the price of one backward-pass stage holding `rows` equalities (of both axes if
     /// `joint`) from `budget` and counts the stage; false, nothing taken or counted, if it
     /// does not fit.
-    fn charge(&mut self, budget: &mut Budget, joint: bool, rows: usize) -> bool {
+    pub(super) fn charge(&mut self, budget: &mut Budget, joint: bool, rows: usize) -> bool {
         if !budget.take(factor_stage_cost(joint, rows)) {
             return false;
         }
@@ -234,6 +234,8 @@ pub struct PlanSolver<T, const N: usize> {
     axes: [EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>; AXES],
     /// The rows' sides each axis's factors hold, if factored this step.
     axis_factored: [Option<[[i8; ROWS]; N]>; AXES],
+    /// Whether each axis's factors are this step's unconstrained problem (the certificate's).
+    axis_unconstrained: [bool; AXES],
     joint: EqualityLq<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES>,
     /// The working set and linearisation the two-axis factors hold, if factored this step.
     joint_factored: Option<(WorkingSet<N>, DiscLinearization<T, N>)>,
@@ -250,6 +252,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         Self {
             axes: [EqualityLq::default(), EqualityLq::default()],
             axis_factored: [None; AXES],
+            axis_unconstrained: [false; AXES],
             joint: EqualityLq::default(),
             joint_factored: None,
             joint_resumable: false,
@@ -261,7 +264,30 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
     /// Starts a step: its stage costs are new, so nothing factored before is reused.
     pub fn start_step(&mut self) {
         self.axis_factored = [None; AXES];
+        self.axis_unconstrained = [false; AXES];
         self.joint_factored = None;
+    }
+
+    /// Axis `ax`'s one-axis workspace for the step's unconstrained problem (the
+    /// certificate's), with the chain model, the elimination's tolerances and whether it
+    /// holds that problem's factors (the caller sets it once it does); the next plan of that
+    /// axis is then factored in full.
+    pub(super) fn unconstrained_workspace(
+        &mut self,
+        ax: usize,
+    ) -> (
+        &mut EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>,
+        &ChainModel<T>,
+        &Tolerances<T>,
+        &mut bool,
+    ) {
+        self.axis_factored[ax] = None;
+        (
+            &mut self.axes[ax],
+            &self.chain,
+            &self.tol,
+            &mut self.axis_unconstrained[ax],
+        )
     }
 
     /// Stages the next one-axis pass of axis `ax` runs over.
@@ -336,6 +362,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             // Until this pass and its forward sweep succeed, the factors hold a mix of two
             // working sets.
             self.axis_factored[ax] = None;
+            self.axis_unconstrained[ax] = false;
             lq.factor_from(
                 stages - 1,
                 &self.chain,
