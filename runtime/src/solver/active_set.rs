@@ -211,10 +211,16 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         }
         let plan = &self.plans[self.current];
         if self.kkt.dual <= tol.dual {
-            if !budget.take(stationarity_cost(N)) {
-                return Err(Outcome::Budget);
-            }
-            let stationary = kkt::stationarity(sp, chain, ws, plan) <= tol.stationarity;
+            // The check measured stationarity unless a free limit was crossed.
+            let residual = if self.kkt.stationarity.is_finite() {
+                self.kkt.stationarity
+            } else {
+                if !budget.take(stationarity_cost(N)) {
+                    return Err(Outcome::Budget);
+                }
+                kkt::stationarity(sp, chain, ws, plan)
+            };
+            let stationary = residual <= tol.stationarity;
             counts.certified = stationary;
             return Ok(stationary);
         }
@@ -225,7 +231,6 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             return Err(Outcome::Budget);
         }
         counts.certificates += 1;
-        let plan = &self.plans[self.current];
         let bound = match certificate::dual_bound(
             &mut self.solver,
             sp,

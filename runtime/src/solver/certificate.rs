@@ -24,7 +24,8 @@
 
 use super::budget::{axis_resolve_cost, Budget};
 use super::equality_lq::LqError;
-use super::plan::{FactorCounts, Plan, PlanSolver};
+use super::kkt::{signed_multiplier, Limit};
+use super::plan::{held_box_rows, FactorCounts, Plan, PlanSolver};
 use super::stage_problem::{StageProblem, DISC};
 use super::working_set::WorkingSet;
 use crate::problem::{AXES, NU, NX, ROWS};
@@ -44,10 +45,10 @@ impl<T: Real, const N: usize> Multipliers<T, N> {
         let mut disc = [(T::ZERO, [T::ZERO; AXES]); N];
         for k in 0..N {
             for ax in 0..AXES {
-                for r in (0..ROWS).filter(|&r| sp.is_hard_box(r)) {
-                    let (side, mu) = (ws.side[ax][k][r], plan.mu[ax][k][r]);
-                    if (side > 0 && mu > T::ZERO) || (side < 0 && mu < T::ZERO) {
-                        rows[ax][k][r] = mu;
+                for (r, _) in held_box_rows(sp, &ws.side[ax][k]) {
+                    let side = ws.side[ax][k][r];
+                    if signed_multiplier(ws, plan, Limit::Row { ax, k, r, side }) > T::ZERO {
+                        rows[ax][k][r] = plan.mu[ax][k][r];
                     }
                 }
             }
@@ -90,13 +91,8 @@ impl<T: Real, const N: usize> Multipliers<T, N> {
         for k in 0..N {
             let y: [[T; ROWS]; AXES] = core::array::from_fn(|ax| sp.rows_of(&x[ax][k]));
             for ax in 0..AXES {
-                for r in 0..ROWS {
-                    let mu = self.rows[ax][k][r];
-                    if mu != T::ZERO {
-                        let b = sp.p.rows[r].bound;
-                        let target = if ws.side[ax][k][r] > 0 { b } else { -b };
-                        sum += mu * (y[ax][r] - target);
-                    }
+                for (r, target) in held_box_rows(sp, &ws.side[ax][k]) {
+                    sum += self.rows[ax][k][r] * (y[ax][r] - target);
                 }
             }
             let (nu, n) = self.disc[k];

@@ -573,7 +573,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
 
 /// The held hard box rows of one axis and stage, in the order the solves hold them, with
 /// their targets (the bound on the side held).
-fn held_box_rows<'a, T: Real, const N: usize>(
+pub(super) fn held_box_rows<'a, T: Real, const N: usize>(
     sp: &'a StageProblem<'_, '_, T, N>,
     side: &'a [i8; ROWS],
 ) -> impl Iterator<Item = (usize, T)> + 'a {
