@@ -114,28 +114,41 @@ impl<T: Real> ChainModel<T> {
         out
     }
 
-    /// The upper triangle (j ≥ i) of `Aᵀ X` into `out`; its lower triangle is left as it was.
+    /// The upper triangle (j ≥ i) of `Aᵀ P A` into `out`, for any `P`; its lower triangle is
+    /// left as it was. The rows of `P A` are formed a chain (three rows) at a time, so no
+    /// S×S temporary is built and copied.
     #[inline]
-    pub fn at_x_upper_into<const S: usize>(&self, x: &[[T; S]; S], out: &mut [[T; S]; S]) {
+    pub fn at_p_a_upper_into<const S: usize>(&self, p: &[[T; S]; S], out: &mut [[T; S]; S]) {
         let a = &self.a;
         for c in 0..S / 3 {
             let o = 3 * c;
-            out[o][o..].copy_from_slice(&x[o][o..]);
+            let x0 = self.phi_a(&p[o]);
+            let x1 = self.phi_a(&p[o + 1]);
+            let x2 = self.phi_a(&p[o + 2]);
+            for j in o..S {
+                out[o][j] = x0[j];
+            }
             for j in o + 1..S {
-                out[o + 1][j] = a[0][1] * x[o][j] + x[o + 1][j];
+                out[o + 1][j] = a[0][1] * x0[j] + x1[j];
             }
             for j in o + 2..S {
-                out[o + 2][j] = a[0][2] * x[o][j] + a[1][2] * x[o + 1][j] + x[o + 2][j];
+                out[o + 2][j] = a[0][2] * x0[j] + a[1][2] * x1[j] + x2[j];
             }
         }
     }
 }
 
 /// The Cholesky factor L (lower triangular, `L Lᵀ = H`) of the leading `n×n` block of a
-/// symmetric positive definite matrix; `None` if that block is not positive definite.
+/// symmetric positive definite matrix, written into `l` (its other entries zero); false if
+/// that block is not positive definite, `l` then partly written. Written in place: a returned
+/// factor is copied into its keeper, which on a Cortex-M4 is a library `memcpy` call.
 #[inline(always)]
-pub fn cholesky<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[T; M]; M]> {
-    let mut l = [[T::ZERO; M]; M];
+pub fn cholesky_into<T: Real, const M: usize>(
+    h: &[[T; M]; M],
+    n: usize,
+    l: &mut [[T; M]; M],
+) -> bool {
+    *l = [[T::ZERO; M]; M];
     for i in 0..n {
         for j in 0..=i {
             let mut s = h[i][j];
@@ -144,7 +157,7 @@ pub fn cholesky<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[
             }
             if i == j {
                 if !(s > T::ZERO && s.is_finite()) {
-                    return None;
+                    return false;
                 }
                 l[i][i] = s.sqrt();
             } else {
@@ -152,7 +165,7 @@ pub fn cholesky<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[
             }
         }
     }
-    Some(l)
+    true
 }
 
 /// `X ← L⁻¹ X` for the leading `n` rows (forward substitution, L lower triangular).
@@ -195,6 +208,48 @@ pub fn solve_upper_t<T: Real, const M: usize, const S: usize>(
         let inv = T::ONE / l[i][i];
         for v in x[i].iter_mut() {
             *v *= inv;
+        }
+    }
+}
+
+/// `X = L⁻¹ B` for the leading `n` rows, B left as it is: [`solve_lower`] on a copy of B,
+/// with the same operations in the same order, but without the copy.
+#[inline(always)]
+pub fn solve_lower_from<T: Real, const M: usize, const S: usize>(
+    l: &[[T; M]; M],
+    n: usize,
+    b: &[[T; S]; M],
+    x: &mut [[T; S]; M],
+) {
+    for i in 0..n {
+        let inv = T::ONE / l[i][i];
+        for j in 0..S {
+            let mut v = b[i][j];
+            for k in 0..i {
+                v -= l[i][k] * x[k][j];
+            }
+            x[i][j] = v * inv;
+        }
+    }
+}
+
+/// `X = L⁻ᵀ B` for the leading `n` rows, B left as it is: [`solve_upper_t`] on a copy of B,
+/// with the same operations in the same order, but without the copy.
+#[inline(always)]
+pub fn solve_upper_t_from<T: Real, const M: usize, const S: usize>(
+    l: &[[T; M]; M],
+    n: usize,
+    b: &[[T; S]; M],
+    x: &mut [[T; S]; M],
+) {
+    for i in (0..n).rev() {
+        let inv = T::ONE / l[i][i];
+        for j in 0..S {
+            let mut v = b[i][j];
+            for k in i + 1..n {
+                v -= l[k][i] * x[k][j];
+            }
+            x[i][j] = v * inv;
         }
     }
 }
@@ -302,6 +357,16 @@ mod tests {
                 assert!((apa[i][j] - v).abs() < 1e-12);
             }
         }
+        let mut upper = [[f64::NAN; 6]; 6];
+        m.at_p_a_upper_into(&p, &mut upper);
+        for i in 0..6 {
+            for j in i..6 {
+                assert_eq!(upper[i][j], apa[i][j], "AᵀPA upper ({i}, {j})");
+            }
+            for j in 0..i {
+                assert!(upper[i][j].is_nan(), "lower ({i}, {j}) written");
+            }
+        }
         let phi = [0.3, -1.0, 2.0, 0.5, 0.1, -0.7];
         let pa = m.phi_a(&phi);
         let pb: [f64; 2] = m.phi_b(&phi);
@@ -312,6 +377,43 @@ mod tests {
         for c in 0..2 {
             let v: f64 = (0..6).map(|k| phi[k] * b[k][c]).sum();
             assert!((pb[c] - v).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn cholesky_and_substitutions_from_match_in_place() {
+        let h = [
+            [4.0, 1.0, 0.5, 0.1],
+            [1.0, 3.0, 0.2, 0.3],
+            [0.5, 0.2, 2.0, -0.4],
+            [0.1, 0.3, -0.4, 1.5],
+        ];
+        let mut l = [[f64::NAN; 4]; 4];
+        assert!(cholesky_into(&h, 4, &mut l));
+        for i in 0..4 {
+            for j in 0..4 {
+                let llt: f64 = (0..4).map(|k| l[i][k] * l[j][k]).sum();
+                assert!((llt - h[i][j]).abs() < 1e-14, "L Lᵀ ({i}, {j})");
+                if j > i {
+                    assert_eq!(l[i][j], 0.0);
+                }
+            }
+        }
+        let mut not_pd = h;
+        not_pd[2][2] = -1.0;
+        assert!(!cholesky_into(&not_pd, 4, &mut l.clone()));
+        let b: [[f64; 5]; 4] = core::array::from_fn(|i| {
+            core::array::from_fn(|j| (i as f64 - 1.5) * (j as f64 + 0.25))
+        });
+        for n in 0..=4 {
+            let (mut lower, mut upper) = (b, b);
+            solve_lower(&l, n, &mut lower);
+            solve_upper_t(&l, n, &mut upper);
+            let (mut lower_from, mut upper_from) = (b, b);
+            solve_lower_from(&l, n, &b, &mut lower_from);
+            solve_upper_t_from(&l, n, &b, &mut upper_from);
+            assert_eq!(lower_from, lower, "L⁻¹B, n = {n}");
+            assert_eq!(upper_from, upper, "L⁻ᵀB, n = {n}");
         }
     }
 }

@@ -33,7 +33,10 @@
 //! stage k − 1), so `(μ, η_{k+1}) = Cᵀ (ν_k, η_k)` with C the stage's elimination
 //! coefficients and η_0 = 0.
 
-use super::dense::{cholesky, dot, solve_lower, solve_upper_t, ChainModel};
+use super::dense::{
+    cholesky_into, dot, solve_lower, solve_lower_from, solve_upper_t, solve_upper_t_from,
+    ChainModel,
+};
 use crate::real::Real;
 
 /// One equality of a stage, `φ·x_{k+1} = d`, on the block's next state.
@@ -210,7 +213,8 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
         r: &[T; M],
         pm: &[[T; S]; S],
         pv: &[T; S],
-    ) -> Result<InputBlock<T, S, M>, LqError> {
+        inputs: &mut InputBlock<T, S, M>,
+    ) -> Result<(), LqError> {
         let b = &chain.b;
         let mut h = [[T::ZERO; M]; M];
         for m in 0..M {
@@ -224,22 +228,22 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
             self.g[m] = chain.phi_a(&btp);
         }
         let hv: [T; M] = chain.phi_b(pv);
-        self.l = cholesky(&h, M).ok_or(LqError::NotPositiveDefinite)?;
-        let mut w = self.g;
-        solve_lower(&self.l, M, &mut w);
-        // w = L⁻¹h, as a one-column system.
-        let mut wv = [[T::ZERO; 1]; M];
-        for m in 0..M {
-            wv[m][0] = hv[m];
+        if !cholesky_into(&h, M, &mut self.l) {
+            return Err(LqError::NotPositiveDefinite);
         }
-        solve_lower(&self.l, M, &mut wv);
-        Ok(InputBlock { w, wv })
+        solve_lower_from(&self.l, M, &self.g, &mut inputs.w);
+        // w = L⁻¹h, as a one-column system.
+        for m in 0..M {
+            inputs.wv[m][0] = hv[m];
+        }
+        solve_lower(&self.l, M, &mut inputs.wv);
+        Ok(())
     }
 
     /// The pivots `E u = e − F x` (orthonormal E rows, from [`eliminate`]): `Z = L⁻¹Eᵀ`,
     /// `S_E = ZᵀZ = L_E L_Eᵀ`, `D = F − ZᵀW`, `δ = −Zᵀw − e`, `Y = L_E⁻¹D`, `y = L_E⁻¹δ`, and
-    /// the multipliers' law `N_ν = L_E⁻ᵀY`, `n_ν = L_E⁻ᵀy` (kept). Returns Y (its rows past
-    /// the pivots zero). Only the first `pivots` rows of F, N_ν, n_ν and columns of Z are
+    /// the multipliers' law `N_ν = L_E⁻ᵀY`, `n_ν = L_E⁻ᵀy` (kept). Writes Y into `y` (its rows past
+    /// the pivots are not written, and not read). Only the first `pivots` rows of F, N_ν, n_ν and columns of Z are
     /// read later.
     #[inline(always)]
     fn factor_pivots(
@@ -249,33 +253,36 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
         e: &[[T; M]; P],
         phi: &[[T; S]; P],
         d: &[T; P],
-    ) -> Result<[[T; S]; M], LqError> {
+        y: &mut [[T; S]; M],
+    ) -> Result<(), LqError> {
         let (q, ord) = (self.pivots, self.order);
         let (w, wv) = (&inputs.w, &inputs.wv);
-        let mut y = [[T::ZERO; S]; M];
         if q == 0 {
-            return Ok(y);
+            return Ok(());
         }
-        let mut z = [[T::ZERO; M]; M]; // Z (M×q), column i = L⁻¹ e_i
+        let z = &mut self.z; // Z (M×q), column i = L⁻¹ e_i
+        *z = [[T::ZERO; M]; M];
         for i in 0..q {
             for m in 0..M {
                 z[m][i] = e[ord[i]][m];
             }
         }
-        solve_lower(&self.l, M, &mut z);
-        self.z = z;
+        solve_lower(&self.l, M, z);
+        let z = &self.z;
         let mut se = [[T::ZERO; M]; M];
         for i in 0..q {
             for j in 0..=i {
                 let mut v = T::ZERO;
-                for zm in &z {
+                for zm in z {
                     v += zm[i] * zm[j];
                 }
                 se[i][j] = v;
                 se[j][i] = v;
             }
         }
-        self.le = cholesky(&se, q).ok_or(LqError::NotPositiveDefinite)?;
+        if !cholesky_into(&se, q, &mut self.le) {
+            return Err(LqError::NotPositiveDefinite);
+        }
         let mut yv = [[T::ZERO; 1]; M];
         for i in 0..q {
             let oi = ord[i];
@@ -293,15 +300,14 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
             }
             yv[i][0] = -zw - d[oi];
         }
-        solve_lower(&self.le, q, &mut y);
+        solve_lower(&self.le, q, y);
         solve_lower(&self.le, q, &mut yv);
-        self.nu_gain = y;
-        solve_upper_t(&self.le, q, &mut self.nu_gain);
+        solve_upper_t_from(&self.le, q, y, &mut self.nu_gain);
         solve_upper_t(&self.le, q, &mut yv);
         for i in 0..q {
             self.nu_ff[i] = yv[i][0];
         }
-        Ok(y)
+        Ok(())
     }
 
     /// The input law `u = K x + κ`: `K = −L⁻ᵀ(W + Z N_ν)`, `κ = −L⁻ᵀ(w + Z n_ν)`, negated
@@ -343,7 +349,7 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
         out: &mut CostToGo<T, S>,
     ) -> Result<(), LqError> {
         let (q, w) = (self.pivots, &inputs.w);
-        chain.at_x_upper_into(&chain.p_a(pm), &mut out.p);
+        chain.at_p_a_upper_into(pm, &mut out.p);
         match q {
             0 => downdate_upper::<T, S, M, 0>(&mut out.p, w, y),
             1 => downdate_upper::<T, S, M, 1>(&mut out.p, w, y),
@@ -484,6 +490,14 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         };
         let mut carried: Equalities<T, S, P> = Equalities::default();
         let mut own: Equalities<T, S, P> = Equalities::default();
+        // The stage blocks, written in place by each stage (whole, or the rows it reads):
+        // returned by value they were copied on every stage, which on a Cortex-M4 is a
+        // library `memcpy` call each.
+        let mut inputs = InputBlock {
+            w: [[T::ZERO; S]; M],
+            wv: [[T::ZERO; 1]; M],
+        };
+        let mut y = [[T::ZERO; S]; M];
         for k in (0..=top).rev() {
             cost(k, &mut pm, &mut pv);
             own.clear();
@@ -507,21 +521,17 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             }
             let mut e = [[T::ZERO; M]; P];
             let st = &mut self.stages[k];
-            let elim =
-                eliminate::<T, S, M, P>(chain, &mut phi, &mut d, &mut e, &mut st.coef, p, tol)?;
-            st.pivots = elim.pivots;
-            st.remainders = elim.remainders;
+            eliminate::<T, S, M, P>(chain, &mut phi, &mut d, &mut e, st, p, tol)?;
             st.originals = originals;
             st.carried = carried.len();
-            st.order = elim.order;
-            let inputs = st.factor_inputs(chain, r, &pm, &pv)?;
-            let y = st.factor_pivots(chain, &inputs, &e, &phi, &d)?;
+            st.factor_inputs(chain, r, &pm, &pv, &mut inputs)?;
+            st.factor_pivots(chain, &inputs, &e, &phi, &d, &mut y)?;
             st.set_gains(&inputs);
             let to_go = &mut self.to_go[k];
             st.cost_to_go(chain, &pm, &pv, &inputs, &y, to_go)?;
             // The remainders, as constraints on x_k.
             carried.clear();
-            for &i in &elim.order[elim.pivots..elim.pivots + elim.remainders] {
+            for &i in &st.order[st.pivots..st.pivots + st.remainders] {
                 carried.push(Equality {
                     phi: chain.phi_a(&phi[i]),
                     d: d[i],
@@ -704,27 +714,21 @@ fn downdate_upper<T: Real, const S: usize, const M: usize, const Q: usize>(
     }
 }
 
-/// The outcome of one stage's elimination: `order[..pivots]` are the pivots (their
-/// orthonormal input parts in `e`), `order[pivots..pivots + remainders]` constraints on the
-/// stage's state; `coef` (indexed by original row) maps each back to the combined rows.
-struct Elimination<const P: usize> {
-    pivots: usize,
-    remainders: usize,
-    order: [usize; P],
-}
-
 /// Orthonormalises the input parts of the `p` combined rows with pivoting (modified
-/// Gram–Schmidt), in place; dependent rows are dropped (or the set is inconsistent).
-#[allow(clippy::too_many_arguments)]
+/// Gram–Schmidt), in place; dependent rows are dropped (or the set is inconsistent). The
+/// outcome is written into the stage: `order[..pivots]` are the pivots (their orthonormal
+/// input parts in `e`), `order[pivots..pivots + remainders]` constraints on the stage's
+/// state; `coef` (indexed by original row) maps each back to the combined rows.
 fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
     chain: &ChainModel<T>,
     phi: &mut [[T; S]; P],
     d: &mut [T; P],
     e: &mut [[T; M]; P],
-    coef: &mut [[T; P]; P],
+    stage: &mut Stage<T, S, M, P>,
     p: usize,
     tol: &Tolerances<T>,
-) -> Result<Elimination<P>, LqError> {
+) -> Result<(), LqError> {
+    let coef = &mut stage.coef;
     // Norms are compared squared (with squared tolerances): no square root but the one that
     // normalises each pivot.
     let (rank2, dependent2) = (tol.rank * tol.rank, tol.dependent * tol.dependent);
@@ -740,7 +744,8 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
         coef[i][i] = T::ONE;
     }
     let mut is_pivot = [false; P];
-    let mut order = [0usize; P];
+    let order = &mut stage.order;
+    *order = [0usize; P];
     let mut pivots = 0;
     while pivots < M {
         let mut best = None;
@@ -816,11 +821,9 @@ fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>(
         order[pivots + remainders] = i;
         remainders += 1;
     }
-    Ok(Elimination {
-        pivots,
-        remainders,
-        order,
-    })
+    stage.pivots = pivots;
+    stage.remainders = remainders;
+    Ok(())
 }
 
 #[cfg(test)]
