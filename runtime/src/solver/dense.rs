@@ -125,13 +125,14 @@ impl<T: Real> ChainModel<T> {
             let x0 = self.phi_a(&p[o]);
             let x1 = self.phi_a(&p[o + 1]);
             let x2 = self.phi_a(&p[o + 2]);
-            for j in o..S {
-                out[o][j] = x0[j];
-            }
-            for j in o + 1..S {
-                out[o + 1][j] = a[0][1] * x0[j] + x1[j];
-            }
+            // The chain's own 3×3 block, then its three rows to the right together (one
+            // loop: no row copied on its own, which would be a `memcpy` call).
+            out[o][o] = x0[o];
+            out[o][o + 1] = x0[o + 1];
+            out[o + 1][o + 1] = a[0][1] * x0[o + 1] + x1[o + 1];
             for j in o + 2..S {
+                out[o][j] = x0[j];
+                out[o + 1][j] = a[0][1] * x0[j] + x1[j];
                 out[o + 2][j] = a[0][2] * x0[j] + a[1][2] * x1[j] + x2[j];
             }
         }

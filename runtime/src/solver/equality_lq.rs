@@ -337,12 +337,13 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
     }
 
     /// The cost-to-go of x_k into `out`: `P' = AᵀPA − WᵀW + YᵀY` (upper triangle, then
-    /// mirrored), and its linear part ([`Stage::linear_to_go`]).
+    /// mirrored), and its linear part ([`Stage::linear_to_go`]). `P'` is also written over
+    /// `pm` (the next stage's P, read first), where the stage before starts from it.
     #[inline(always)]
     fn cost_to_go(
         &self,
         chain: &ChainModel<T>,
-        pm: &[[T; S]; S],
+        pm: &mut [[T; S]; S],
         pv: &[T; S],
         inputs: &InputBlock<T, S, M>,
         y: &[[T; S]; M],
@@ -351,11 +352,11 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
         let (q, w) = (self.pivots, &inputs.w);
         chain.at_p_a_upper_into(pm, &mut out.p);
         match q {
-            0 => downdate_upper::<T, S, M, 0>(&mut out.p, w, y),
-            1 => downdate_upper::<T, S, M, 1>(&mut out.p, w, y),
-            2 => downdate_upper::<T, S, M, 2>(&mut out.p, w, y),
-            3 => downdate_upper::<T, S, M, 3>(&mut out.p, w, y),
-            _ => downdate_upper::<T, S, M, 4>(&mut out.p, w, y),
+            0 => downdate_upper::<T, S, M, 0>(&mut out.p, w, y, pm),
+            1 => downdate_upper::<T, S, M, 1>(&mut out.p, w, y, pm),
+            2 => downdate_upper::<T, S, M, 2>(&mut out.p, w, y, pm),
+            3 => downdate_upper::<T, S, M, 3>(&mut out.p, w, y, pm),
+            _ => downdate_upper::<T, S, M, 4>(&mut out.p, w, y, pm),
         }
         out.pv = self.linear_to_go(chain, pv)?;
         Ok(())
@@ -498,6 +499,9 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             wv: [[T::ZERO; 1]; M],
         };
         let mut y = [[T::ZERO; S]; M];
+        let mut phi = [[T::ZERO; S]; P];
+        let mut d = [T::ZERO; P];
+        let mut e = [[T::ZERO; M]; P];
         for k in (0..=top).rev() {
             cost(k, &mut pm, &mut pv);
             own.clear();
@@ -512,14 +516,12 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             if !meter(p) {
                 return Err(LqError::OutOfBudget);
             }
-            // The combined rows: the stage's own, then the carried constraint-to-go.
-            let mut phi = [[T::ZERO; S]; P];
-            let mut d = [T::ZERO; P];
+            // The combined rows: the stage's own, then the carried constraint-to-go (rows
+            // past `p` are left from earlier stages and not read).
             for (i, e) in own.as_slice().iter().chain(carried.as_slice()).enumerate() {
                 phi[i] = e.phi;
                 d[i] = e.d;
             }
-            let mut e = [[T::ZERO; M]; P];
             let st = &mut self.stages[k];
             eliminate::<T, S, M, P>(chain, &mut phi, &mut d, &mut e, st, p, tol)?;
             st.originals = originals;
@@ -528,7 +530,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             st.factor_pivots(chain, &inputs, &e, &phi, &d, &mut y)?;
             st.set_gains(&inputs);
             let to_go = &mut self.to_go[k];
-            st.cost_to_go(chain, &pm, &pv, &inputs, &y, to_go)?;
+            st.cost_to_go(chain, &mut pm, &pv, &inputs, &y, to_go)?;
             // The remainders, as constraints on x_k.
             carried.clear();
             for &i in &st.order[st.pivots..st.pivots + st.remainders] {
@@ -538,7 +540,6 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 });
             }
             to_go.unconstrained = carried.is_empty();
-            pm = to_go.p;
             pv = to_go.pv;
         }
         self.gamma0 = carried;
@@ -689,7 +690,9 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
 }
 
 /// `P ← P − WᵀW + YᵀY` on the upper triangle of `P` (`AᵀPA` there), mirrored into the
-/// lower one; Y's first `Q` rows (Q = the stage's pivots, at most M). A constant `Q`, so every
+/// lower one, and the result written over `copy` too (four stores per entry cost less than
+/// copying the matrix afterwards, a `memcpy` call on a Cortex-M4); Y's first `Q` rows (Q =
+/// the stage's pivots, at most M). A constant `Q`, so every
 /// entry's sums are unrolled: a loop over the pivots inside every entry costs more than its
 /// arithmetic at these sizes.
 #[inline(always)]
@@ -697,6 +700,7 @@ fn downdate_upper<T: Real, const S: usize, const M: usize, const Q: usize>(
     p: &mut [[T; S]; S],
     w: &[[T; S]; M],
     y: &[[T; S]; M],
+    copy: &mut [[T; S]; S],
 ) {
     let y = &y[..Q.min(M)];
     for a in 0..S {
@@ -710,6 +714,8 @@ fn downdate_upper<T: Real, const S: usize, const M: usize, const Q: usize>(
             }
             p[a][b] = v;
             p[b][a] = v;
+            copy[a][b] = v;
+            copy[b][a] = v;
         }
     }
 }
