@@ -156,3 +156,49 @@ fn parallel_runs_equal_sequential_runs_in_order() {
         assert_eq!(par.trace.len(), seq.trace.len());
     }
 }
+
+/// A work budget that ends some steps short must not spoil the steps after them: an
+/// unfinished step leaves the working set its refinement stopped at for the next step to
+/// shift. (When the next step shifted the working set of two steps before, misplaced by a
+/// stage, or started cold, it ran out of budget again: at d91b84c, 4 436 of the slalom's
+/// 5 001 steps ended unfinished at this budget, and the RMSE rose by 0.8 %.)
+#[test]
+fn a_tight_work_budget_ends_few_steps_and_keeps_the_tracking() {
+    let drive = scenario::builtin("slalom", 0.01).unwrap();
+    let exact_cfg = SimConfig {
+        solver: SolverKind::Generated,
+        ..config(Algorithm::FrequencySplitting, 40, None)
+    };
+    let mut tight = exact_cfg.clone();
+    // 600 work units per step (10 ms × 0.8 × 0.075 units/µs): about half the slalom's p99.
+    tight.tuning.generated_solver.units_per_us = 0.075;
+    assert_eq!(
+        tight
+            .tuning
+            .generated_solver
+            .work_budget(tight.tuning.deadline_us()),
+        600
+    );
+    let exact = simulate(&drive, &exact_cfg).unwrap().summary;
+    let s = simulate(&drive, &tight).unwrap().summary;
+    eprintln!(
+        "exact rmse {} failures {}; budget 600: rmse {} failures {} {:?}",
+        exact.rmse_total, exact.solver_failures, s.rmse_total, s.solver_failures, s.status_counts
+    );
+    assert_eq!(exact.solver_failures, 0);
+    assert_eq!(s.constraint_violations, 0, "{:?}", s.margins);
+    assert!(
+        s.solver_failures * 3 <= s.steps,
+        "{} of {} steps unfinished: {:?}",
+        s.solver_failures,
+        s.steps,
+        s.status_counts
+    );
+    let rel = (s.rmse_total - exact.rmse_total).abs() / exact.rmse_total;
+    assert!(
+        rel < 5e-3,
+        "rmse {} against {}",
+        s.rmse_total,
+        exact.rmse_total
+    );
+}

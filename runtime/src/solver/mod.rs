@@ -237,6 +237,8 @@ pub struct Solver<'a, T, const N: usize> {
     tracking: [[T; NX]; NX],
     refinement: Refinement<T, N>,
     admm: Admm<'a, T, N>,
+    /// The working set (and disc linearisation) the next step shifts: this step's optimal
+    /// one, or, on a step that ended unfinished, the one its refinement stopped at.
     ws: WorkingSet<N>,
     lin: DiscLinearization<T, N>,
     /// The held disc stages and linearisation accepted one step before `ws` and `lin`, if
@@ -244,6 +246,10 @@ pub struct Solver<'a, T, const N: usize> {
     before: Option<([bool; N], DiscLinearization<T, N>)>,
     /// Whether this step accepted an optimal working set.
     accepted: bool,
+    /// Whether this step left an unfinished refinement's working set in `ws`.
+    kept_unfinished: bool,
+    /// Whether `ws` is the last step's, so that the next step shifts it (else it starts
+    /// cold).
     planned: bool,
     source: Source,
     last_command: [[T; NU]; AXES],
@@ -269,6 +275,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             lin: DiscLinearization::default(),
             before: None,
             accepted: false,
+            kept_unfinished: false,
             planned: false,
             source: Source::Last,
             last_command: [[T::ZERO; NU]; AXES],
@@ -359,6 +366,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         self.refinement.start_step();
         // What the next step extrapolates from, if this one accepts a working set.
         let consecutive = core::mem::replace(&mut self.accepted, false);
+        self.kept_unfinished = false;
         let previous = (self.ws.disc, self.lin);
         let mut solved = None;
         if self.settings.mode == Mode::Hybrid {
@@ -387,8 +395,11 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
                 }
             }
         };
-        // The next step shifts this one's working set where it is trustworthy.
-        self.planned = status != StepStatus::IterationCap;
+        // The next step shifts this one's working set where it is trustworthy, and where
+        // the refinement stopped short of the optimum: a step that starts from the working
+        // set of two steps before (misplaced by a stage) or cold after running out of
+        // budget runs out again, so one short step would lead to a run of them.
+        self.planned = status != StepStatus::IterationCap || self.kept_unfinished;
         let u = self.inputs();
         let first = [u[0][0], u[1][0]];
         let (command, feasible) =
@@ -447,6 +458,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         }
         if first == Outcome::Budget {
             stats.budget_exhausted = true;
+            self.keep_unfinished(ws, lin);
             return None;
         }
         // The table's set, where it differs from the shifted one: tried once, and refined
@@ -478,6 +490,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
                 }
                 if outcome == Outcome::Budget {
                     stats.budget_exhausted = true;
+                    self.keep_unfinished(tws, tlin);
                     return None;
                 }
                 if tws.distance(&before) < shifted_step {
@@ -504,10 +517,22 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             }
             Outcome::Budget => {
                 stats.budget_exhausted = true;
+                self.keep_unfinished(ws, lin);
                 None
             }
-            Outcome::Stalled => None,
+            Outcome::Stalled => {
+                self.keep_unfinished(ws, lin);
+                None
+            }
         }
+    }
+
+    /// Keeps the working set an unfinished refinement stopped at as the next step's
+    /// candidate (shifted then, and checked like any other).
+    fn keep_unfinished(&mut self, ws: WorkingSet<N>, lin: DiscLinearization<T, N>) {
+        self.ws = ws;
+        self.lin = lin;
+        self.kept_unfinished = true;
     }
 
     /// ADMM, from the refinement's best plan (hybrid) or its own shifted iterate (ADMM modes),
