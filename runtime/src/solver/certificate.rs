@@ -53,7 +53,7 @@ impl<T: Real, const N: usize> Multipliers<T, N> {
                 }
             }
             let s = plan.braking_point(k);
-            let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+            let norm = plan.braking_radius(k);
             if ws.disc[k] && plan.nu[k] > T::ZERO && norm > T::ZERO {
                 disc[k] = (plan.nu[k], [s[0] / norm, s[1] / norm]);
             }

@@ -142,8 +142,7 @@ pub fn check<T: Real, const N: usize>(
     // The worst crossing of a free hard limit (the disc or a box row), relative.
     let mut crossed = T::ZERO;
     for k in 0..N {
-        let s = plan.braking_point(k);
-        let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+        let norm = plan.braking_radius(k);
         let outside = (norm - radius) * inv_radius;
         up(&mut out.primal, outside);
         up(&mut out.violation, norm - radius);
@@ -232,7 +231,7 @@ pub fn stationarity<T: Real, const N: usize>(
             }
             if ws.disc[k] {
                 let s = plan.braking_point(k);
-                let norm = (s[0] * s[0] + s[1] * s[1]).sqrt().max(T::of(1e-30));
+                let norm = plan.braking_radius(k).max(T::of(1e-30));
                 let w = plan.nu[k] * s[ax] / norm;
                 for i in 0..NX {
                     con[i] += w * rows[DISC][i];
@@ -322,8 +321,7 @@ pub fn worst_crossed<T: Real, const N: usize>(
     };
     for k in 0..N {
         if !ws.disc[k] {
-            let s = plan.braking_point(k);
-            let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+            let norm = plan.braking_radius(k);
             if norm > radius * (T::ONE + tol.primal) {
                 consider(ratio(norm - radius, radius), Limit::Disc { k });
             }
@@ -406,8 +404,7 @@ pub fn update<T: Real, const N: usize>(
         }
     };
     for k in 0..N {
-        let s = plan.braking_point(k);
-        let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
+        let norm = plan.braking_radius(k);
         let edit = if ws.disc[k] && wrong(plan.nu[k]) {
             Some(Edit::Disc(k, false))
         } else if adds && !ws.disc[k] && norm > radius * (T::ONE + tol.primal) {

@@ -85,6 +85,12 @@ impl<T: Real, const N: usize> Plan<T, N> {
     pub fn braking_point(&self, k: usize) -> [T; AXES] {
         [self.y[0][k][DISC], self.y[1][k][DISC]]
     }
+
+    /// The braking point's distance from the disc's centre, `|s_brk|`, at stage k.
+    pub fn braking_radius(&self, k: usize) -> T {
+        let s = self.braking_point(k);
+        (s[0] * s[0] + s[1] * s[1]).sqrt()
+    }
 }
 
 /// Where the disc's half-planes are taken: the outward normal and the curvature weight per
