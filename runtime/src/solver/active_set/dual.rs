@@ -1,0 +1,178 @@
+//! The refinement's dual active-set steps (Goldfarb and Idnani 1983): the rounds that
+//! follow the primal-dual ones when those stall, each adding the most crossed limit.
+
+use super::*;
+
+impl<T: Real, const N: usize> Refinement<T, N> {
+    /// Dual active-set steps (Goldfarb and Idnani 1983) from working set `ws`: first every
+    /// wrong-signed limit is dropped until the plan is dual feasible; then the most crossed
+    /// free limit is added and the plan moves along the segment to the plan that holds it,
+    /// as far as every other held multiplier keeps its sign; a limit whose multiplier reaches
+    /// zero first is dropped and the step goes on. The dual objective rises at every step,
+    /// so no working set recurs. When nothing is crossed, the disc's half-planes are turned
+    /// (Newton) and the soft tilt-rate sides updated, and the steps resume. `resolve`: the
+    /// current plan is not `ws`'s and must be solved first.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn dual_steps(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        chain: &ChainModel<T>,
+        ws: &mut WorkingSet<N>,
+        lin: &mut DiscLinearization<T, N>,
+        tol: &KktTolerances<T>,
+        budget: &mut Budget,
+        rounds: u32,
+        counts: &mut RefineCounts,
+        mut resolve: bool,
+    ) -> Outcome {
+        self.chord_from = None;
+        let mut pending: Option<Limit> = None;
+        let mut used = 0;
+        // Whether the next re-solve is a turn alone, on kept factors.
+        let mut chord = false;
+        // Whether the current plan is new since the last certificate's chance.
+        let mut fresh = false;
+        while used < rounds {
+            if resolve {
+                used += 1;
+                let solved = if chord {
+                    self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts)
+                } else {
+                    self.solve_into_free(sp, chain, ws, lin, tol, budget, counts)
+                };
+                chord = false;
+                let (slot, kkt) = match solved {
+                    Ok(r) => r,
+                    Err(e) => return e,
+                };
+                self.current = slot;
+                self.kkt = kkt;
+                self.record(ws, false, true);
+                resolve = false;
+                pending = None;
+                fresh = true;
+            }
+            if self.kkt.holds(tol) && pending.is_none() {
+                return Outcome::Optimal;
+            }
+            if fresh && pending.is_none() {
+                fresh = false;
+                match self.certifies(sp, chain, ws, tol, budget, counts) {
+                    Ok(true) => return self.certified(sp, ws, lin, tol),
+                    Ok(false) => {}
+                    Err(e) => return e,
+                }
+            }
+            let plan = &self.plans[self.current];
+            if pending.is_none() && self.kkt.dual > tol.dual {
+                // Dual feasibility first: drop every wrong-signed limit.
+                let before = *ws;
+                kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
+                if *ws == before {
+                    return Outcome::Stalled;
+                }
+                counts.working_set_steps += 1;
+                resolve = true;
+                continue;
+            }
+            if pending.is_none() {
+                match kkt::worst_crossed(sp, ws, plan, tol) {
+                    Some(limit) => {
+                        match limit {
+                            Limit::Row { ax, k, r, side } => ws.side[ax][k][r] = side,
+                            Limit::Disc { k } => {
+                                ws.disc[k] = true;
+                                lin.take_at(k, plan.braking_point(k), T::ZERO);
+                            }
+                        }
+                        counts.working_set_steps += 1;
+                        pending = Some(limit);
+                    }
+                    None => {
+                        // Nothing crossed, yet not optimal: the disc's linearisation or the
+                        // soft sides are off. Turn and update, then solve again.
+                        let before = *ws;
+                        let turned = turn(ws, lin, plan, tol);
+                        kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
+                        if !turned && *ws == before {
+                            return Outcome::Stalled;
+                        }
+                        chord = *ws == before && self.solver.can_resolve(ws, lin);
+                        resolve = true;
+                        continue;
+                    }
+                }
+            }
+            // The plan that holds the pending limit, and the step towards it.
+            used += 1;
+            let (full, kkt_full) =
+                match self.solve_into_free(sp, chain, ws, lin, tol, budget, counts) {
+                    Ok(r) => r,
+                    Err(e) => return e,
+                };
+            let Some(added) = pending else {
+                return Outcome::Stalled;
+            };
+            let (mut t, mut blocking) = (T::ONE, None);
+            let (cur, next) = (&self.plans[self.current], &self.plans[full]);
+            let floor = tol.dual * kkt_full.mu_scale.max(self.kkt.mu_scale);
+            // Holding a crossed limit gives it a positive multiplier (its violation over its
+            // curvature in the held set's projected Hessian); a wrong sign means that
+            // curvature is lost to rounding (the limit nearly depends on the held ones), and
+            // the steps would only cycle between holding and dropping it.
+            if signed_multiplier(ws, next, added) < -floor {
+                return Outcome::Stalled;
+            }
+            for_each_held(ws, |limit| {
+                if limit == added {
+                    return;
+                }
+                let (a, b) = (
+                    signed_multiplier(ws, cur, limit),
+                    signed_multiplier(ws, next, limit),
+                );
+                if b < -floor && a > b {
+                    let ti = a.max(T::ZERO) / (a - b);
+                    if ti < t {
+                        t = ti;
+                        blocking = Some(limit);
+                    }
+                }
+            });
+            match blocking {
+                None => {
+                    self.current = full;
+                    self.kkt = kkt_full;
+                    self.record(ws, false, true);
+                    pending = None;
+                    fresh = true;
+                }
+                Some(limit) => {
+                    // Partial step: move to the sign change, drop the limit, keep the added
+                    // one pending (its target not reached yet).
+                    if self.best.is_some_and(|(b, _)| b == self.current) {
+                        let f = (0..3)
+                            .find(|&i| i != self.current && i != full)
+                            .unwrap_or(0);
+                        self.plans[f] = self.plans[self.current];
+                        self.current = f;
+                    }
+                    let next = self.plans[full];
+                    self.plans[self.current].blend(&next, t);
+                    match limit {
+                        Limit::Row { ax, k, r, .. } => {
+                            ws.side[ax][k][r] = 0;
+                            self.plans[self.current].mu[ax][k][r] = T::ZERO;
+                        }
+                        Limit::Disc { k } => {
+                            ws.disc[k] = false;
+                            self.plans[self.current].nu[k] = T::ZERO;
+                        }
+                    }
+                    counts.working_set_steps += 1;
+                }
+            }
+        }
+        Outcome::Stalled
+    }
+}
