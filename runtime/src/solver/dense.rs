@@ -74,25 +74,6 @@ impl<T: Real> ChainModel<T> {
         out
     }
 
-    /// `Aᵀ P A` for a symmetric `P` (both triangles written).
-    pub fn at_p_a<const S: usize>(&self, p: &[[T; S]; S]) -> [[T; S]; S] {
-        // Rows of P A are the rows of P mapped by φ ↦ φ A; then Aᵀ(PA) = ((PA)ᵀ A)ᵀ, and
-        // (PA)ᵀ A's rows are the columns of PA mapped the same way.
-        let pa = self.p_a(p);
-        let mut out = [[T::ZERO; S]; S];
-        for j in 0..S {
-            let mut col = [T::ZERO; S];
-            for (i, c) in col.iter_mut().enumerate() {
-                *c = pa[i][j];
-            }
-            let mapped = self.phi_a(&col);
-            for i in 0..S {
-                out[i][j] = mapped[i];
-            }
-        }
-        out
-    }
-
     /// `P B` (S×M) for a symmetric `P`.
     pub fn p_b<const S: usize, const M: usize>(&self, p: &[[T; S]; S]) -> [[T; M]; S] {
         let mut out = [[T::ZERO; M]; S];
@@ -104,16 +85,6 @@ impl<T: Real> ChainModel<T> {
 }
 
 impl<T: Real> ChainModel<T> {
-    /// `P A` for any `P` (rows of P mapped by φ ↦ φA).
-    #[inline]
-    pub fn p_a<const S: usize>(&self, p: &[[T; S]; S]) -> [[T; S]; S] {
-        let mut out = [[T::ZERO; S]; S];
-        for (o, row) in out.iter_mut().zip(p) {
-            *o = self.phi_a(row);
-        }
-        out
-    }
-
     /// The upper triangle (j ≥ i) of `Aᵀ P A` into `out`, for any `P`; its lower triangle is
     /// left as it was. The rows of `P A` are formed a chain (three rows) at a time, so no
     /// S×S temporary is built and copied.
@@ -269,21 +240,8 @@ pub fn dot<T: Real, const S: usize>(a: &[T; S], b: &[T; S]) -> T {
 /// Cholesky; `None` if that block is not positive definite (or not finite).
 pub fn spd_inverse<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[T; M]; M]> {
     let mut l = [[T::ZERO; M]; M];
-    for i in 0..n {
-        for j in 0..=i {
-            let mut s = h[i][j];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            if i == j {
-                if !(s > T::ZERO && s.is_finite()) {
-                    return None;
-                }
-                l[i][i] = s.sqrt();
-            } else {
-                l[i][j] = s / l[j][j];
-            }
-        }
+    if !cholesky_into(h, n, &mut l) {
+        return None;
     }
     let mut inv = [[T::ZERO; M]; M];
     for col in 0..n {
@@ -346,23 +304,17 @@ mod tests {
         }
         let p: [[f64; 6]; 6] =
             core::array::from_fn(|i| core::array::from_fn(|j| 1.0 / (1.0 + i as f64 + j as f64)));
-        let apa = m.at_p_a(&p);
+        let mut upper = [[f64::NAN; 6]; 6];
+        m.at_p_a_upper_into(&p, &mut upper);
         for i in 0..6 {
-            for j in 0..6 {
+            for j in i..6 {
                 let mut v = 0.0;
                 for k in 0..6 {
                     for l in 0..6 {
                         v += a[k][i] * p[k][l] * a[l][j];
                     }
                 }
-                assert!((apa[i][j] - v).abs() < 1e-12);
-            }
-        }
-        let mut upper = [[f64::NAN; 6]; 6];
-        m.at_p_a_upper_into(&p, &mut upper);
-        for i in 0..6 {
-            for j in i..6 {
-                assert_eq!(upper[i][j], apa[i][j], "AᵀPA upper ({i}, {j})");
+                assert!((upper[i][j] - v).abs() < 1e-12, "AᵀPA upper ({i}, {j})");
             }
             for j in 0..i {
                 assert!(upper[i][j].is_nan(), "lower ({i}, {j}) written");
