@@ -167,6 +167,12 @@ enum McaPath
    * The input was not finite, or the call invalid.
    */
   MCA_PATH_FAULT = 6,
+  /**
+   * The budget ran out before a plan that holds every limit was found; the last step's
+   * plan, shifted by one sample and checked from the measured state, holds them and is
+   * applied.
+   */
+  MCA_PATH_SHIFTED_PLAN = 7,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L

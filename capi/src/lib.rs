@@ -270,6 +270,7 @@ fn output(o: &StepOutput<McaReal>) -> McaStepOutput {
                 Path::AdmmRefined => McaPath::AdmmRefined,
                 Path::Admm => McaPath::Admm,
                 Path::Unfinished => McaPath::Unfinished,
+                Path::ShiftedPlan => McaPath::ShiftedPlan,
                 Path::Fault => McaPath::Fault,
             },
             solves: refine.solves,

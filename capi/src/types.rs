@@ -102,6 +102,10 @@ pub enum McaPath {
     Unfinished = 5,
     /// The input was not finite, or the call invalid.
     Fault = 6,
+    /// The budget ran out before a plan that holds every limit was found; the last step's
+    /// plan, shifted by one sample and checked from the measured state, holds them and is
+    /// applied.
+    ShiftedPlan = 7,
 }
 
 /// The result of a call: `MCA_RESULT_OK`, or why nothing (or only a safe command) was done.

@@ -17,11 +17,13 @@ pub enum StepStatus {
     /// the measured state).
     Relaxed,
     /// The work budget (or an iteration cap) ran out before the optimum was verified, but a
-    /// plan that holds every limit over the horizon had been found: the command is its first
-    /// move (feasible, not proven optimal).
+    /// plan that holds every limit over the horizon had been found, or the last step's plan
+    /// shifted by a sample holds them from the measured state (hybrid: the step's path says
+    /// which): the command is its first move (feasible, not proven optimal).
     Suboptimal,
-    /// The work budget or the iteration cap ran out without a plan that holds every limit:
-    /// the command is the best iterate's first move, limited to the next state's limits.
+    /// The work budget or the iteration cap ran out without a plan that holds every limit
+    /// (the shifted one included): the command is the best iterate's first move, limited to
+    /// the next state's limits.
     IterationCap,
     /// Even the next state cannot be kept within every limit from the measured state: the
     /// command is the one that comes closest (each input at the middle of what its limits

@@ -183,6 +183,7 @@ impl GeneratedWork {
                 Path::AdmmRefined => "admm_refined",
                 Path::Admm => "admm",
                 Path::Unfinished => "unfinished",
+                Path::ShiftedPlan => "shifted_plan",
                 Path::Fault => "fault",
             };
             *paths.entry(name.to_string()).or_insert(0) += 1;

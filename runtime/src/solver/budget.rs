@@ -61,6 +61,15 @@ pub const fn plan_tail_cost(n: usize, joint: bool) -> Cost {
     Cost(if joint { 30 } else { 23 } * n as u32)
 }
 
+/// The last step's plan shifted and checked over `n` stages ([`super::shifted_plan`]: the
+/// forward simulation of both axes, their rows, the limits, the blend toward the last plan
+/// and the objective): 9/16 of a unit per stage (measured at 8.2/16 by instruction count,
+/// not fitted with the others). Held back from every step's budget, so that a step that
+/// runs out can still afford it.
+pub const fn shifted_plan_cost(n: usize) -> Cost {
+    Cost(9 * n as u32)
+}
+
 /// One ADMM iteration over `n` stages (both axes: the two sweeps with the offline factors
 /// and the proximal step, 12/16 of a unit per stage).
 pub const fn admm_iteration_cost(n: usize) -> Cost {
@@ -96,6 +105,19 @@ impl Budget {
         }
     }
 
+    /// Lowers the limit by `cost`, or to what is spent if less is left: work held back for
+    /// the end of the step. Returns what was held back.
+    pub fn hold_back(&mut self, cost: Cost) -> Cost {
+        let held = (cost.0 as u64).min(self.limit - self.used);
+        self.limit -= held;
+        Cost(held as u32)
+    }
+
+    /// Gives back what [`Self::hold_back`] held.
+    pub fn release(&mut self, held: Cost) {
+        self.limit += held.0 as u64;
+    }
+
     /// Units spent, rounded up.
     pub const fn used(&self) -> u32 {
         let units = self.used.div_ceil(PARTS_PER_UNIT as u64);
@@ -124,6 +146,24 @@ mod tests {
         assert!(!b.take(Cost(1)));
         let mut big = Budget::new(u32::MAX);
         assert!(big.take(Cost(u32::MAX)) && big.used() == u32::MAX.div_ceil(PARTS_PER_UNIT));
+    }
+
+    #[test]
+    fn work_held_back_is_out_of_reach_until_released() {
+        let unit = Cost(PARTS_PER_UNIT);
+        let mut b = Budget::new(3);
+        let held = b.hold_back(Cost(2 * PARTS_PER_UNIT));
+        assert!(b.take(unit));
+        assert!(!b.take(unit));
+        b.release(held);
+        assert!(b.take(Cost(2 * PARTS_PER_UNIT)) && b.used() == 3);
+        // Holding back more than is left holds back what is left, and gives back as much.
+        let mut c = Budget::new(2);
+        assert!(c.take(unit));
+        let held = c.hold_back(Cost(5 * PARTS_PER_UNIT));
+        assert!(held == unit && !c.take(Cost(1)) && c.used() == 1);
+        c.release(held);
+        assert!(c.take(unit) && !c.take(Cost(1)));
     }
 
     #[test]

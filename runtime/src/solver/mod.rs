@@ -14,9 +14,11 @@
 //!    a round that only turns the disc's half-planes re-solved on the kept factors;
 //! 4. **fallback** (`fallback.rs`): ADMM ([`admm`]) from the best plan so far, its working
 //!    set refined at iterations 1, 2, 4, …, 32 and at its convergence;
-//! 5. a **work budget** ([`budget`]): when it runs out, the best feasible plan found (or the
-//!    best iterate) is used, and the status says so; the working set the refinement
-//!    stopped at is the next step's candidate;
+//! 5. a **work budget** ([`budget`]): when it runs out, the best feasible plan found is used,
+//!    else the last step's plan shifted by a sample if it holds every limit from the measured
+//!    state ([`shifted_plan`], its work held back from the budget), else the best iterate; the
+//!    status says which, and the working set the refinement stopped at is the next step's
+//!    candidate;
 //! 6. the command is always limited to the next state's hard limits ([`safe_command`]).
 //!
 //! [`Mode::Admm`] skips the candidates: ADMM from its own shifted iterate, with the exact
@@ -32,6 +34,7 @@ mod fallback;
 pub mod kkt;
 pub mod plan;
 pub mod safe_command;
+pub mod shifted_plan;
 pub mod stage_problem;
 pub mod working_set;
 
@@ -41,11 +44,12 @@ use crate::status::StepStatus;
 use crate::table::Table;
 use active_set::{Outcome, RefineCounts, Refinement};
 use admm::{Admm, AdmmSettings};
-use budget::{admm_iteration_cost, step_cost, Budget};
+use budget::{admm_iteration_cost, shifted_plan_cost, step_cost, Budget};
 use dense::ChainModel;
 use equality_lq::Tolerances;
 use kkt::KktTolerances;
 use plan::{DiscLinearization, Plan, PlanSolver};
+use shifted_plan::LastInputs;
 use stage_problem::{tracking_hessian, washout_weights, StageProblem};
 use working_set::WorkingSet;
 
@@ -172,6 +176,10 @@ pub enum Path {
     Admm,
     /// Neither: the budget or the caps ran out.
     Unfinished,
+    /// The budget ran out before the refinement found a plan that holds every limit; the
+    /// last step's plan, shifted by one sample and checked from the measured state
+    /// ([`shifted_plan`]), does, and is applied.
+    ShiftedPlan,
     /// The input was not finite.
     Fault,
 }
@@ -255,6 +263,8 @@ pub struct Solver<'a, T, const N: usize> {
     planned: bool,
     source: Source,
     last_command: [[T; NU]; AXES],
+    /// The inputs of the plan the last step applied (for this step's shifted plan).
+    last_inputs: LastInputs<T, N>,
 }
 
 impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
@@ -281,6 +291,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             planned: false,
             source: Source::Last,
             last_command: [[T::ZERO; NU]; AXES],
+            last_inputs: LastInputs::default(),
         })
     }
 
@@ -336,6 +347,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         self.planned = false;
         self.accepted = false;
         self.before = None;
+        self.last_inputs.forget();
     }
 
     /// One step. Never panics, never allocates.
@@ -365,6 +377,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         if !budget.take(step_cost(N)) {
             stats.budget_exhausted = true;
         }
+        let held_back = budget.hold_back(shifted_plan_cost(N));
         self.refinement.start_step();
         // What the next step extrapolates from, if this one accepts a working set.
         let consecutive = core::mem::replace(&mut self.accepted, false);
@@ -377,14 +390,19 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         if solved.is_none() {
             solved = self.admm_path(&sp, &mut budget, &mut stats);
         }
-        stats.work = budget.used();
         self.before = (self.accepted && consecutive).then_some(previous);
         let status = match solved {
             Some(status) => status,
             None => {
-                // Unfinished: the best feasible plan, else ADMM's iterate (or the last plan).
+                // Unfinished: the best feasible plan, else the shifted one, else ADMM's
+                // iterate (or the last plan).
                 stats.path = Path::Unfinished;
+                budget.release(held_back);
                 if self.refinement.best().is_some() {
+                    self.source = Source::Best;
+                    StepStatus::Suboptimal
+                } else if self.shifted_plan(&sp, &mut budget) {
+                    stats.path = Path::ShiftedPlan;
                     self.source = Source::Best;
                     StepStatus::Suboptimal
                 } else {
@@ -402,11 +420,15 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         // set of two steps before (misplaced by a stage) or cold after running out of
         // budget runs out again, so one short step would lead to a run of them.
         self.planned = status != StepStatus::IterationCap || self.kept_unfinished;
-        let u = self.inputs();
+        stats.work = budget.used();
+        let u = *self.inputs();
         let first = [u[0][0], u[1][0]];
         let (command, feasible) =
             safe_command::limit(&self.p, x0, first, self.settings.soft_tilt_rate);
         self.last_command = command;
+        // A plan that holds every limit over the horizon: the optimum or a suboptimal one.
+        let holds = matches!(status, StepStatus::Solved | StepStatus::Suboptimal) && feasible;
+        self.last_inputs.keep(&u, command, holds);
         StepOutput {
             command,
             status: if feasible {
@@ -529,6 +551,26 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         }
     }
 
+    /// The last step's plan shifted by one sample as the step's best feasible plan, if it
+    /// holds every limit from the measured state and its price fits the budget; moved toward
+    /// the refinement's last plan of this step as far as the limits allow.
+    fn shifted_plan(&mut self, sp: &StageProblem<'_, '_, T, N>, budget: &mut Budget) -> bool {
+        if !budget.take(shifted_plan_cost(N)) {
+            return false;
+        }
+        let (last, chain, primal) = (&self.last_inputs, &self.chain, self.settings.kkt.primal);
+        self.refinement.offer_feasible(sp, |plan, solved| {
+            if !last.shifted_into(sp, chain, primal, plan) {
+                return false;
+            }
+            // The blend holds the limits but for its rounding, which the check bounds.
+            let t = solved.map_or(T::ZERO, |solved| {
+                shifted_plan::blend_toward(sp, plan, solved)
+            });
+            t == T::ZERO || shifted_plan::holds_limits(sp, plan, primal)
+        })
+    }
+
     /// Keeps the working set an unfinished refinement stopped at as the next step's
     /// candidate (shifted then, and checked like any other).
     fn keep_unfinished(&mut self, ws: WorkingSet<N>, lin: DiscLinearization<T, N>) {
@@ -550,6 +592,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
     /// where the state itself is not finite), and the next step starts cold.
     fn fault(&mut self, x0: &[[T; NX]; AXES], mut stats: StepStats) -> StepOutput<T> {
         stats.path = Path::Fault;
+        self.last_inputs.forget();
         self.planned = false;
         self.accepted = false;
         self.before = None;

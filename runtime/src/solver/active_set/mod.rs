@@ -109,6 +109,8 @@ pub struct Refinement<T, const N: usize> {
     logged: usize,
     /// The plan whose turn alone the next round re-solves on kept factors, if so decided.
     chord_from: Option<usize>,
+    /// Whether the current plan was solved in this step (from its state).
+    fresh: bool,
 }
 
 impl<T: Real, const N: usize> Refinement<T, N> {
@@ -124,6 +126,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             log: [Round::default(); LOG],
             logged: 0,
             chord_from: None,
+            fresh: false,
         }
     }
 
@@ -151,6 +154,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         self.best = None;
         self.logged = 0;
         self.chord_from = None;
+        self.fresh = false;
     }
 
     /// The current plan (after an optimal refinement, the optimum).
@@ -161,6 +165,29 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     /// The best feasible plan of this step and its objective, if any.
     pub fn best(&self) -> Option<(&Plan<T, N>, T)> {
         self.best.map(|(i, j)| (&self.plans[i], j))
+    }
+
+    /// Offers the plan `fill` writes into a free buffer (given the current plan if it is this
+    /// step's; returning whether the plan written holds every limit) as the step's best
+    /// feasible plan; true if it does and is now the best.
+    pub fn offer_feasible(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        fill: impl FnOnce(&mut Plan<T, N>, Option<&Plan<T, N>>) -> bool,
+    ) -> bool {
+        let slot = self.free();
+        let fresh = self.fresh;
+        let (current, plan) = two_plans(&mut self.plans, self.current, slot);
+        if !fill(plan, fresh.then_some(current)) {
+            return false;
+        }
+        let plan = &self.plans[slot];
+        let j = sp.objective(&plan.u, &plan.x);
+        let better = self.best.is_none_or(|(_, b)| j < b);
+        if better {
+            self.best = Some((slot, j));
+        }
+        better
     }
 
     /// A buffer that is neither the current plan nor the best one.
@@ -183,6 +210,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     ) -> Kkt<T> {
         let plan = &self.plans[slot];
         let kkt = kkt::check(sp, chain, ws, plan, tol);
+        // Every plan checked becomes the current one, or is blended into it.
+        self.fresh = true;
         if kkt.feasible(tol) {
             let j = sp.objective(&plan.u, &plan.x);
             if self.best.is_none_or(|(_, b)| j < b) {
