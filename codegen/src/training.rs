@@ -308,7 +308,7 @@ pub fn working_set<const N: usize>(runs: &[u32]) -> WorkingSet<N> {
         runs,
     };
     let mut ws = WorkingSet::empty();
-    let mut lin = mca_runtime::solver::plan::DiscLinearization::default();
+    let mut lin = mca_runtime::solver::disc_linearization::DiscLinearization::default();
     t.decode(
         0,
         &mut ws,

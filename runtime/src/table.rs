@@ -15,7 +15,8 @@
 
 use crate::problem::{ProblemError, Row, AXES, NX, ROWS};
 use crate::real::Real;
-use crate::solver::plan::{DiscLinearization, Plan};
+use crate::solver::disc_linearization::DiscLinearization;
+use crate::solver::plan::Plan;
 use crate::solver::stage_problem::StageProblem;
 use crate::solver::working_set::WorkingSet;
 
