@@ -105,7 +105,7 @@ impl SemicircularCanal {
 pub struct Discrete {
     /// Numerator in z⁻¹.
     pub b: Vec<f64>,
-    /// Denominator in z⁻¹ (a[0] = 1).
+    /// Denominator in z⁻¹ (`a[0] = 1`).
     pub a: Vec<f64>,
 }
 

@@ -37,7 +37,7 @@ impl<T: Real, const N: usize> DiscLinearization<T, N> {
         true
     }
 
-    /// The linearisation one sample later (as [`WorkingSet::shifted`]).
+    /// The linearisation one sample later (as [`WorkingSet::shifted`](super::working_set::WorkingSet::shifted)).
     pub fn shifted(&self) -> Self {
         let mut out = *self;
         out.normal.rotate_left(1);
