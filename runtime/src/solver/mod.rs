@@ -154,6 +154,14 @@ enum Source {
     Admm,
 }
 
+/// What trying the explicit table's candidate came to.
+enum TableTry {
+    /// It ended the step: optimal (the status) or out of budget (none).
+    Ended(Option<StepStatus>),
+    /// It did not: the refinement goes on.
+    Continue,
+}
+
 /// The hybrid solver for horizon N: a fixed-size workspace, no heap.
 #[derive(Clone, Debug)]
 pub struct Solver<'a, T, const N: usize> {
@@ -365,20 +373,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         budget: &mut Budget,
         stats: &mut StepStats,
     ) -> Option<StepStatus> {
-        let (mut ws, mut lin) = if self.planned {
-            let lin = match &self.before {
-                Some((held_before, before)) => {
-                    let noise = self.settings.kkt.stationarity;
-                    self.lin
-                        .extrapolated(&self.ws.disc, before, held_before, noise)
-                }
-                None => self.lin.shifted(),
-            };
-            (self.ws.shifted(), lin)
-        } else {
-            (WorkingSet::empty(), DiscLinearization::default())
-        };
-        let cold = !self.planned;
+        let (mut ws, mut lin) = self.shifted_candidate();
         // The shifted set, one round: optimal as it is?
         let s = &self.settings;
         let shifted = ws;
@@ -402,45 +397,13 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             self.keep_unfinished(ws, lin);
             return None;
         }
-        // The table's set, where it differs from the shifted one: tried once, and refined
-        // further if its first working-set step is smaller than the shifted set's.
-        if let Some(table) = self.table.filter(|_| match self.settings.table {
-            TableUse::Never => false,
-            TableUse::ColdSteps => cold,
-            TableUse::Always => true,
-        }) {
-            let shifted_step = ws.distance(&shifted);
-            let (mut tws, mut tlin) = (WorkingSet::empty(), lin);
-            if table.candidate(sp, &mut tws, &mut tlin, self.refinement.last()) && tws != shifted {
-                stats.table_tried = true;
-                let before = tws;
-                let outcome = self.refinement.refine(
-                    sp,
-                    &self.chain,
-                    &mut tws,
-                    &mut tlin,
-                    &s.kkt,
-                    budget,
-                    1,
-                    &mut stats.refine,
-                );
-                if outcome == Outcome::Optimal {
-                    stats.table_hit = true;
-                    stats.path = Path::Table;
-                    return Some(self.accept(tws, tlin));
-                }
-                if outcome == Outcome::Budget {
-                    stats.budget_exhausted = true;
-                    self.keep_unfinished(tws, tlin);
-                    return None;
-                }
-                if tws.distance(&before) < shifted_step {
-                    ws = tws;
-                    lin = tlin;
-                }
-            }
+        if let TableTry::Ended(status) =
+            self.table_candidate(sp, budget, stats, &shifted, &mut ws, &mut lin)
+        {
+            return status;
         }
         // Refine the last candidate tried (its working-set step is taken in the first round).
+        let s = &self.settings;
         let outcome = self.refinement.refine(
             sp,
             &self.chain,
@@ -466,6 +429,78 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
                 None
             }
         }
+    }
+
+    /// The step's first candidate: the last working set shifted by one stage, its half-planes
+    /// extrapolated along the circle where the step before accepted one too (the empty set
+    /// on a cold step).
+    fn shifted_candidate(&self) -> (WorkingSet<N>, DiscLinearization<T, N>) {
+        if !self.planned {
+            return (WorkingSet::empty(), DiscLinearization::default());
+        }
+        let lin = match &self.before {
+            Some((held_before, before)) => {
+                let noise = self.settings.kkt.stationarity;
+                self.lin
+                    .extrapolated(&self.ws.disc, before, held_before, noise)
+            }
+            None => self.lin.shifted(),
+        };
+        (self.ws.shifted(), lin)
+    }
+
+    /// The table's candidate, where the settings ask for it and it differs from the shifted
+    /// set (`shifted`, before its first round): tried once, and left in `ws` and `lin` for the
+    /// refinement if its first working-set step is smaller than the shifted set's.
+    fn table_candidate(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        budget: &mut Budget,
+        stats: &mut StepStats,
+        shifted: &WorkingSet<N>,
+        ws: &mut WorkingSet<N>,
+        lin: &mut DiscLinearization<T, N>,
+    ) -> TableTry {
+        let cold = !self.planned;
+        let Some(table) = self.table.filter(|_| match self.settings.table {
+            TableUse::Never => false,
+            TableUse::ColdSteps => cold,
+            TableUse::Always => true,
+        }) else {
+            return TableTry::Continue;
+        };
+        let shifted_step = ws.distance(shifted);
+        let (mut tws, mut tlin) = (WorkingSet::empty(), *lin);
+        if !table.candidate(sp, &mut tws, &mut tlin, self.refinement.last()) || tws == *shifted {
+            return TableTry::Continue;
+        }
+        stats.table_tried = true;
+        let before = tws;
+        let outcome = self.refinement.refine(
+            sp,
+            &self.chain,
+            &mut tws,
+            &mut tlin,
+            &self.settings.kkt,
+            budget,
+            1,
+            &mut stats.refine,
+        );
+        if outcome == Outcome::Optimal {
+            stats.table_hit = true;
+            stats.path = Path::Table;
+            return TableTry::Ended(Some(self.accept(tws, tlin)));
+        }
+        if outcome == Outcome::Budget {
+            stats.budget_exhausted = true;
+            self.keep_unfinished(tws, tlin);
+            return TableTry::Ended(None);
+        }
+        if tws.distance(&before) < shifted_step {
+            *ws = tws;
+            *lin = tlin;
+        }
+        TableTry::Continue
     }
 
     /// The last step's plan shifted by one sample as the step's best feasible plan, if it

@@ -63,44 +63,15 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                     Err(e) => return e,
                 }
             }
-            let plan = &self.plans[self.current];
-            if pending.is_none() && self.kkt.dual > tol.dual {
-                // Dual feasibility first: drop every wrong-signed limit.
-                let before = *ws;
-                kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
-                if *ws == before {
-                    return Outcome::Stalled;
-                }
-                counts.working_set_steps += 1;
-                resolve = true;
-                continue;
-            }
             if pending.is_none() {
-                match kkt::worst_crossed(sp, ws, plan, tol) {
-                    Some(limit) => {
-                        match limit {
-                            Limit::Row { ax, k, r, side } => ws.side[ax][k][r] = side,
-                            Limit::Disc { k } => {
-                                ws.disc[k] = true;
-                                lin.take_at(k, plan.braking_point(k), T::ZERO);
-                            }
-                        }
-                        counts.working_set_steps += 1;
-                        pending = Some(limit);
-                    }
-                    None => {
-                        // Nothing crossed, yet not optimal: the disc's linearisation or the
-                        // soft sides are off. Turn and update, then solve again.
-                        let before = *ws;
-                        let turned = turn(ws, lin, plan, tol);
-                        kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
-                        if !turned && *ws == before {
-                            return Outcome::Stalled;
-                        }
-                        chord = *ws == before && self.solver.can_resolve(ws, lin);
+                match self.next_dual_move(sp, ws, lin, tol, counts) {
+                    DualMove::Add(limit) => pending = Some(limit),
+                    DualMove::Resolve { chord: on_kept } => {
+                        chord = on_kept;
                         resolve = true;
                         continue;
                     }
+                    DualMove::Stalled => return Outcome::Stalled,
                 }
             }
             // The plan that holds the pending limit, and the step towards it.
@@ -113,66 +84,147 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             let Some(added) = pending else {
                 return Outcome::Stalled;
             };
-            let (mut t, mut blocking) = (T::ONE, None);
-            let (cur, next) = (&self.plans[self.current], &self.plans[full]);
-            let floor = tol.dual * kkt_full.mu_scale.max(self.kkt.mu_scale);
-            // Holding a crossed limit gives it a positive multiplier (its violation over its
-            // curvature in the held set's projected Hessian); a wrong sign means that
-            // curvature is lost to rounding (the limit nearly depends on the held ones), and
-            // the steps would only cycle between holding and dropping it.
-            if signed_multiplier(ws, next, added) < -floor {
-                return Outcome::Stalled;
-            }
-            for_each_held(ws, |limit| {
-                if limit == added {
-                    return;
-                }
-                let (a, b) = (
-                    signed_multiplier(ws, cur, limit),
-                    signed_multiplier(ws, next, limit),
-                );
-                if b < -floor && a > b {
-                    let ti = a.max(T::ZERO) / (a - b);
-                    if ti < t {
-                        t = ti;
-                        blocking = Some(limit);
-                    }
-                }
-            });
-            match blocking {
-                None => {
-                    self.current = full;
-                    self.kkt = kkt_full;
-                    self.record(ws, false, true);
+            match self.step_toward(ws, added, full, kkt_full, tol, counts) {
+                Ok(true) => {
                     pending = None;
                     fresh = true;
                 }
-                Some(limit) => {
-                    // Partial step: move to the sign change, drop the limit, keep the added
-                    // one pending (its target not reached yet).
-                    if self.best.is_some_and(|(b, _)| b == self.current) {
-                        let f = (0..3)
-                            .find(|&i| i != self.current && i != full)
-                            .unwrap_or(0);
-                        self.plans[f] = self.plans[self.current];
-                        self.current = f;
-                    }
-                    let next = self.plans[full];
-                    self.plans[self.current].blend(&next, t);
-                    match limit {
-                        Limit::Row { ax, k, r, .. } => {
-                            ws.side[ax][k][r] = 0;
-                            self.plans[self.current].mu[ax][k][r] = T::ZERO;
-                        }
-                        Limit::Disc { k } => {
-                            ws.disc[k] = false;
-                            self.plans[self.current].nu[k] = T::ZERO;
-                        }
-                    }
-                    counts.working_set_steps += 1;
-                }
+                Ok(false) => {}
+                Err(e) => return e,
             }
         }
         Outcome::Stalled
     }
+
+    /// The dual steps' next move from the current plan (of `ws`), nothing pending: drop every
+    /// wrong-signed limit until the plan is dual feasible, else add the most crossed free
+    /// limit, else (nothing crossed, yet not optimal: the disc's linearisation or the soft
+    /// sides are off) turn the half-planes and update the soft sides.
+    fn next_dual_move(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &mut WorkingSet<N>,
+        lin: &mut DiscLinearization<T, N>,
+        tol: &KktTolerances<T>,
+        counts: &mut RefineCounts,
+    ) -> DualMove {
+        let plan = &self.plans[self.current];
+        let before = *ws;
+        if self.kkt.dual > tol.dual {
+            kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
+            if *ws == before {
+                return DualMove::Stalled;
+            }
+            counts.working_set_steps += 1;
+            return DualMove::Resolve { chord: false };
+        }
+        match kkt::worst_crossed(sp, ws, plan, tol) {
+            Some(limit) => {
+                match limit {
+                    Limit::Row { ax, k, r, side } => ws.side[ax][k][r] = side,
+                    Limit::Disc { k } => {
+                        ws.disc[k] = true;
+                        lin.take_at(k, plan.braking_point(k), T::ZERO);
+                    }
+                }
+                counts.working_set_steps += 1;
+                DualMove::Add(limit)
+            }
+            None => {
+                let turned = turn(ws, lin, plan, tol);
+                kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
+                if !turned && *ws == before {
+                    return DualMove::Stalled;
+                }
+                DualMove::Resolve {
+                    chord: *ws == before && self.solver.can_resolve(ws, lin),
+                }
+            }
+        }
+    }
+
+    /// The step from the current plan toward `full` (the plan of `ws` with the `added` limit
+    /// held, its residuals `kkt_full`), as far as every other held multiplier keeps its sign.
+    /// `Ok(true)`: the whole way (`full` is the current plan); `Ok(false)`: to where a
+    /// multiplier reaches zero, whose limit is dropped (the added one stays pending);
+    /// `Err(Stalled)` if the added limit's own multiplier comes out wrong-signed.
+    fn step_toward(
+        &mut self,
+        ws: &mut WorkingSet<N>,
+        added: Limit,
+        full: usize,
+        kkt_full: Kkt<T>,
+        tol: &KktTolerances<T>,
+        counts: &mut RefineCounts,
+    ) -> Result<bool, Outcome> {
+        let (mut t, mut blocking) = (T::ONE, None);
+        let (cur, next) = (&self.plans[self.current], &self.plans[full]);
+        let floor = tol.dual * kkt_full.mu_scale.max(self.kkt.mu_scale);
+        // Holding a crossed limit gives it a positive multiplier (its violation over its
+        // curvature in the held set's projected Hessian); a wrong sign means that
+        // curvature is lost to rounding (the limit nearly depends on the held ones), and
+        // the steps would only cycle between holding and dropping it.
+        if signed_multiplier(ws, next, added) < -floor {
+            return Err(Outcome::Stalled);
+        }
+        for_each_held(ws, |limit| {
+            if limit == added {
+                return;
+            }
+            let (a, b) = (
+                signed_multiplier(ws, cur, limit),
+                signed_multiplier(ws, next, limit),
+            );
+            if b < -floor && a > b {
+                let ti = a.max(T::ZERO) / (a - b);
+                if ti < t {
+                    t = ti;
+                    blocking = Some(limit);
+                }
+            }
+        });
+        let Some(limit) = blocking else {
+            self.current = full;
+            self.kkt = kkt_full;
+            self.record(ws, false, true);
+            return Ok(true);
+        };
+        // Partial step: move to the sign change, drop the limit, keep the added one pending
+        // (its target not reached yet).
+        if self.best.is_some_and(|(b, _)| b == self.current) {
+            let f = (0..3)
+                .find(|&i| i != self.current && i != full)
+                .unwrap_or(0);
+            self.plans[f] = self.plans[self.current];
+            self.current = f;
+        }
+        let next = self.plans[full];
+        self.plans[self.current].blend(&next, t);
+        match limit {
+            Limit::Row { ax, k, r, .. } => {
+                ws.side[ax][k][r] = 0;
+                self.plans[self.current].mu[ax][k][r] = T::ZERO;
+            }
+            Limit::Disc { k } => {
+                ws.disc[k] = false;
+                self.plans[self.current].nu[k] = T::ZERO;
+            }
+        }
+        counts.working_set_steps += 1;
+        Ok(false)
+    }
+}
+
+/// The dual steps' next move when nothing is pending.
+enum DualMove {
+    /// Hold this crossed limit (pending until the plan reaches it).
+    Add(Limit),
+    /// The working set (or the half-planes) changed: solve again, on the kept factors where
+    /// `chord`.
+    Resolve {
+        /// Whether only the half-planes turned and the kept factors can re-solve the turn.
+        chord: bool,
+    },
+    /// Nothing to change, yet not optimal.
+    Stalled,
 }

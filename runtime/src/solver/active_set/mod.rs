@@ -385,18 +385,18 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         self.history = [0; HISTORY];
         let mut used = 0;
         // Whether this round re-solves a turn on kept factors (as the last round of a previous
-        // call may have decided), and how many in a row have.
-        let mut chord =
-            self.chord_from.take() == Some(self.current) && self.solver.can_resolve(ws, lin);
-        let mut chords = chord as u32;
-        // The last round's KKT residual in tolerances (none yet: any first turn converges).
-        let mut last_residual = T::of(1e30);
+        // call may have decided).
+        let mut chords = Chords::start(
+            self.chord_from.take() == Some(self.current) && self.solver.can_resolve(ws, lin),
+        );
+        // Where the dual steps take over, whether their first set must be solved first.
+        let mut dual_from = None;
         while used < rounds {
             used += 1;
-            let solved = if chord {
+            let solved = if chords.on {
                 self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts)
             } else {
-                chords = 0;
+                chords.in_a_row = 0;
                 self.solve_into_free(sp, chain, ws, lin, tol, budget, counts)
             };
             let (slot, kkt) = match solved {
@@ -407,17 +407,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                         return Outcome::Stalled;
                     };
                     *ws = good;
-                    return self.dual_steps(
-                        sp,
-                        chain,
-                        ws,
-                        lin,
-                        tol,
-                        budget,
-                        rounds - used,
-                        counts,
-                        true,
-                    );
+                    dual_from = Some(true);
+                    break;
                 }
                 Err(e) => return e,
             };
@@ -441,17 +432,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             if (!changes.any() && !turned) || cycled {
                 // A stall or a cycle: dual steps from the current plan's set.
                 *ws = before;
-                return self.dual_steps(
-                    sp,
-                    chain,
-                    ws,
-                    lin,
-                    tol,
-                    budget,
-                    rounds - used,
-                    counts,
-                    false,
-                );
+                dual_from = Some(false);
+                break;
             }
             if changes.any() {
                 counts.working_set_steps += 1;
@@ -460,32 +442,63 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             // A turn alone is re-solved on the kept factors while that converges.
             let residual =
                 (self.kkt.primal / tol.primal).max(self.kkt.stationarity / tol.stationarity);
-            let converging = !chord || residual * T::of(CHORD_GAIN) <= last_residual;
-            chord = !changes.any()
-                && turned
-                && converging
-                && chords < CHORDS
-                && self.solver.can_resolve(ws, lin);
-            chords += chord as u32;
-            last_residual = residual;
+            let solver = &self.solver;
+            let chord = chords.next(residual, !changes.any() && turned, || {
+                solver.can_resolve(ws, lin)
+            });
             self.chord_from = chord.then_some(self.current);
             if used == PRIMAL_DUAL_ROUNDS && used < rounds {
                 *ws = before;
-                return self.dual_steps(
-                    sp,
-                    chain,
-                    ws,
-                    lin,
-                    tol,
-                    budget,
-                    rounds - used,
-                    counts,
-                    false,
-                );
+                dual_from = Some(false);
+                break;
             }
             last_good = Some(before);
         }
-        Outcome::Stalled
+        match dual_from {
+            Some(resolve) => self.dual_steps(
+                sp,
+                chain,
+                ws,
+                lin,
+                tol,
+                budget,
+                rounds - used,
+                counts,
+                resolve,
+            ),
+            None => Outcome::Stalled,
+        }
+    }
+}
+
+/// Whether the primal-dual rounds re-solve a turn alone on kept factors: while each such
+/// round cuts the KKT residual by [`CHORD_GAIN`], [`CHORDS`] in a row at most.
+struct Chords<T> {
+    /// Whether the next round does.
+    on: bool,
+    /// Rounds in a row that did.
+    in_a_row: u32,
+    /// The last round's KKT residual in tolerances (none yet: any first turn converges).
+    last_residual: T,
+}
+
+impl<T: Real> Chords<T> {
+    fn start(on: bool) -> Self {
+        Self {
+            on,
+            in_a_row: on as u32,
+            last_residual: T::of(1e30),
+        }
+    }
+
+    /// Decides the next round from this round's residual, whether this round's step only
+    /// turned the half-planes (`turn_alone`) and whether the kept factors can re-solve it.
+    fn next(&mut self, residual: T, turn_alone: bool, can_resolve: impl FnOnce() -> bool) -> bool {
+        let converging = !self.on || residual * T::of(CHORD_GAIN) <= self.last_residual;
+        self.on = turn_alone && converging && self.in_a_row < CHORDS && can_resolve();
+        self.in_a_row += self.on as u32;
+        self.last_residual = residual;
+        self.on
     }
 }
 

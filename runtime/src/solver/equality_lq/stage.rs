@@ -283,6 +283,39 @@ fn downdate_upper<T: Real, const S: usize, const M: usize, const Q: usize>(
     }
 }
 
+/// The next pivot among the first `p` rows: the one whose input part is largest relative to
+/// the row, of those whose input part is still above `rank2` (squared, relative) of its own
+/// at the start; none if no row has one left.
+#[inline(always)]
+fn best_pivot<T: Real, const S: usize, const M: usize, const P: usize>(
+    phi: &[[T; S]; P],
+    e: &[[T; M]; P],
+    e_ref2: &[T; P],
+    is_pivot: &[bool; P],
+    p: usize,
+    rank2: T,
+) -> Option<usize> {
+    let mut best = None;
+    let mut best_score = T::ZERO;
+    for i in 0..p {
+        if is_pivot[i] {
+            continue;
+        }
+        let en2 = dot(&e[i], &e[i]);
+        let pn2 = dot(&phi[i], &phi[i]);
+        if !(en2 > rank2 * e_ref2[i]) || !(pn2 > T::ZERO) {
+            continue;
+        }
+        // The squared ratio of input part to row: the same argmax as the ratio.
+        let score = en2 / pn2;
+        if score > best_score {
+            best_score = score;
+            best = Some(i);
+        }
+    }
+    best
+}
+
 /// Orthonormalises the input parts of the `p` combined rows with pivoting (modified
 /// Gram–Schmidt), in place; dependent rows are dropped (or the set is inconsistent). The
 /// outcome is written into the stage: `order[..pivots]` are the pivots (their orthonormal
@@ -317,25 +350,7 @@ pub(super) fn eliminate<T: Real, const S: usize, const M: usize, const P: usize>
     *order = [0usize; P];
     let mut pivots = 0;
     while pivots < M {
-        let mut best = None;
-        let mut best_score = T::ZERO;
-        for i in 0..p {
-            if is_pivot[i] {
-                continue;
-            }
-            let en2 = dot(&e[i], &e[i]);
-            let pn2 = dot(&phi[i], &phi[i]);
-            if !(en2 > rank2 * e_ref2[i]) || !(pn2 > T::ZERO) {
-                continue;
-            }
-            // The squared ratio of input part to row: the same argmax as the ratio.
-            let score = en2 / pn2;
-            if score > best_score {
-                best_score = score;
-                best = Some(i);
-            }
-        }
-        let Some(i) = best else {
+        let Some(i) = best_pivot(phi, e, &e_ref2, &is_pivot, p, rank2) else {
             break;
         };
         let s = T::ONE / norm(&e[i]);
