@@ -3,7 +3,7 @@
 //! Reads `mca.toml` (the paper's tuning when absent), validates it, and for every horizon it
 //! names and both algorithms builds the generated solver's data (condensed problem, ρ levels,
 //! KKT factorizations) and its explicit table, and emits both as Rust source into
-//! `OUT_DIR/solvers.rs` (large arrays as blobs beside it), which `src/lib.rs` includes.
+//! `OUT_DIR/solvers.rs` (every array a literal), which `src/lib.rs` includes.
 //!
 //! Tables come from `tables/`: a fresh one (computed for the problem the tuning poses) is used
 //! as it is; a stale or missing one is regenerated into `OUT_DIR/tables` with a
@@ -126,8 +126,5 @@ fn main() {
             std::process::exit(1);
         }
     };
-    for (file, bytes) in &emitted.blobs {
-        write_if_changed(&out.join(file), bytes);
-    }
     write_if_changed(&out.join("solvers.rs"), emitted.code.as_bytes());
 }

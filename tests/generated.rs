@@ -41,7 +41,7 @@ fn assert_same(a: &Problem<'_, f64>, b: &Problem<'_, f64>) {
 
 #[test]
 fn generated_data_equals_hand_built_data_bit_for_bit() {
-    // A literal module (N = 25) and a blob module (N = 150), both algorithms.
+    // The shortest and the longest horizon, both algorithms at one of them.
     let t = tuning();
     for (alg, n) in [
         (Algorithm::FrequencySplitting, 25),

@@ -1,4 +1,4 @@
-//! Solver source for a device crate: f32 modules of literal arrays (no blob, no dispatch),
+//! Solver source for a device crate: f32 modules of literal arrays (no dispatch),
 //! for the frequency-splitting algorithm at chosen horizons, from a tuning file and its
 //! explicit tables.
 //!
@@ -72,8 +72,8 @@ pub fn source(
     source_with(tuning_path, tables_dir, scratch_dir, &options, origin)
 }
 
-/// The modules `options` names for the tuning file `tuning_path`, as literal arrays (no
-/// blob), with the tables and regeneration of [`source`].
+/// The modules `options` names for the tuning file `tuning_path`, as literal arrays, with the
+/// tables and regeneration of [`source`].
 pub fn source_with(
     tuning_path: &Path,
     tables_dir: &Path,
@@ -112,8 +112,6 @@ pub fn source_with(
         .collect();
     let settings = EmitSettings {
         float: options.float,
-        // Literal arrays only: no blob, no bytemuck on the device.
-        blob_threshold: usize::MAX,
         dispatch: options.dispatch,
     };
     let float = match options.float {

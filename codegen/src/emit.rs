@@ -3,10 +3,8 @@
 //!
 //! One module per (horizon, algorithm), named `n{N}_{algorithm}` (`n40_fs`), holding the
 //! problem data of [`ProblemData`] as `static`s and a `problem()` that assembles the runtime's
-//! [`Problem`](mca_runtime::problem::Problem) view. Small arrays are literals; a factor array
-//! above [`EmitSettings::blob_threshold`] values is written as a little-endian blob beside the
-//! source and included with `include_bytes!` in an 8-byte-aligned static (a literal array of
-//! 10⁵ floats costs the compiler seconds, the blob nothing).
+//! [`Problem`](mca_runtime::problem::Problem) view. Every array is a literal (the largest, the
+//! N = 150 factors, about 2·10⁴ values).
 
 use crate::kkt::ProblemData;
 use crate::problem::Algorithm;
@@ -31,9 +29,6 @@ pub enum FloatType {
 pub struct EmitSettings {
     /// Float type of the data. Default `f64`.
     pub float: FloatType,
-    /// A factor array with more values than this is emitted as an `include_bytes!` blob.
-    /// Default 30 000 (N ≥ 45 at the default 9 ρ levels).
-    pub blob_threshold: usize,
     /// Also emit `with_horizon()`, which calls a `mca_runtime::problem::WithHorizon` visitor
     /// with the module of a run-time (algorithm, horizon). Default false (a plain data
     /// module).
@@ -44,7 +39,6 @@ impl Default for EmitSettings {
     fn default() -> Self {
         Self {
             float: FloatType::F64,
-            blob_threshold: 30_000,
             dispatch: false,
         }
     }
@@ -61,13 +55,11 @@ pub struct ModuleSpec<'a> {
     pub table: Option<&'a TableData>,
 }
 
-/// The emitted source and the blobs it includes (file name in `OUT_DIR`, bytes).
+/// The emitted source.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Emitted {
     /// The formatted Rust source, `@generated` header first.
     pub code: String,
-    /// Blobs to write beside it.
-    pub blobs: Vec<(String, Vec<u8>)>,
 }
 
 /// Why emission failed.
@@ -120,10 +112,7 @@ fn floats(v: &[f64], what: &str) -> Result<Vec<TokenStream>, EmitError> {
     v.iter().map(|&x| float(x, what)).collect()
 }
 
-fn module(
-    spec: &ModuleSpec,
-    settings: &EmitSettings,
-) -> Result<(TokenStream, Vec<(String, Vec<u8>)>), EmitError> {
+fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
     let d = spec.data;
     let name = module_name(d.n, spec.algorithm);
     let ident = format_ident!("{}", name);
@@ -203,42 +192,9 @@ fn module(
     let ty = float_type();
     let n_factors = Literal::usize_unsuffixed(d.factors.len());
 
-    let (factors_items, factors_expr, blob) = if d.factors.len() > settings.blob_threshold {
-        if let Some(bad) = d.factors.iter().find(|v| !v.is_finite()) {
-            return Err(EmitError::NonFinite(format!("factors ({bad})")));
-        }
-        let file = format!("{name}.factors.bin");
-        let bytes: Vec<u8> = match settings.float {
-            FloatType::F64 => d.factors.iter().flat_map(|v| v.to_le_bytes()).collect(),
-            FloatType::F32 => d
-                .factors
-                .iter()
-                .flat_map(|v| (*v as f32).to_le_bytes())
-                .collect(),
-        };
-        let items = quote! {
-            /// The factors' bytes (little-endian floats), aligned so they can be read in place.
-            static FACTOR_BYTES: &super::Aligned<[u8]> =
-                &super::Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/", #file)));
-        };
-        let expr = quote! {
-            {
-                let f: &'static [#ty] = bytemuck::try_cast_slice(&FACTOR_BYTES.0).ok()?;
-                if f.len() != #n_factors { return None; }
-                f
-            }
-        };
-        (items, expr, Some((file, bytes)))
-    } else {
-        let v = floats(&d.factors, "factors")?;
-        let items = quote! {
-            /// Riccati factorization of K per ρ level: per stage the gain K_k (2×6) and H_k⁻¹ (2×2).
-            pub static FACTORS: [#ty; #n_factors] = [#(#v),*];
-        };
-        (items, quote!(&FACTORS), None)
-    };
+    let factors = floats(&d.factors, "factors")?;
 
-    let (table_items, table_blob) = table_items(spec.table, &name, n, settings)?;
+    let table_items = table_items(spec.table, n)?;
     let tokens = quote! {
         #[doc = #doc]
         pub mod #ident {
@@ -252,11 +208,12 @@ fn module(
             pub static RHO_LEVELS: [#ty; #n_levels] = [#(#levels),*];
             /// Relative ρ per stage and row.
             pub static RHO_SCALE: [[#ty; #rows_lit]; #n_lit] = [#(#scale),*];
-            #factors_items
+            /// Riccati factorization of K per ρ level: per stage the gain K_k (2×6) and H_k⁻¹ (2×2).
+            pub static FACTORS: [#ty; #n_factors] = [#(#factors),*];
 
             #table_items
 
-            /// The runtime's view of this problem (`None` only if the factor blob is unreadable).
+            /// The runtime's view of this problem (always `Some`: the data are the literals above).
             pub fn problem() -> Option<Problem<'static, #ty>> {
                 Some(Problem {
                     n: N,
@@ -272,32 +229,25 @@ fn module(
                     sigma: #sigma,
                     rho_levels: &RHO_LEVELS,
                     rho_scale: &RHO_SCALE,
-                    factors: #factors_expr,
+                    factors: &FACTORS,
                 })
             }
         }
     };
-    Ok((tokens, blob.into_iter().chain(table_blob).collect()))
+    Ok(tokens)
 }
 
 /// The statics of a module's explicit table and its `table()` (which returns `None` when no
-/// table is built). The points go into a blob beside the source when there are more values
-/// than [`EmitSettings::blob_threshold`], as the factors do.
-fn table_items(
-    table: Option<&TableData>,
-    name: &str,
-    n: usize,
-    settings: &EmitSettings,
-) -> Result<(TokenStream, Option<(String, Vec<u8>)>), EmitError> {
+/// table is built).
+fn table_items(table: Option<&TableData>, n: usize) -> Result<TokenStream, EmitError> {
     let ty = float_type();
     let Some(t) = table else {
-        let tokens = quote! {
+        return Ok(quote! {
             /// The explicit table: none is built for this module.
             pub fn table() -> Option<mca_runtime::table::Table<'static, #ty>> {
                 None
             }
-        };
-        return Ok((tokens, None));
+        });
     };
     let n_lit = Literal::usize_unsuffixed(n);
     let features = Literal::usize_unsuffixed(mca_runtime::table::FEATURES);
@@ -307,52 +257,15 @@ fn table_items(
         Literal::usize_unsuffixed(t.set_start.len()),
         Literal::usize_unsuffixed(t.runs.len()),
     );
-    let values = t.points.len() * mca_runtime::table::FEATURES;
-    let (points_items, points_expr, blob) = if values > settings.blob_threshold {
-        let file = format!("{name}.table.bin");
-        let bytes: Vec<u8> = match settings.float {
-            FloatType::F64 => t
-                .points
-                .iter()
-                .flatten()
-                .flat_map(|v| (*v as f64).to_le_bytes())
-                .collect(),
-            FloatType::F32 => t
-                .points
-                .iter()
-                .flatten()
-                .flat_map(|v| v.to_le_bytes())
-                .collect(),
-        };
-        let items = quote! {
-            /// The training points' bytes (little-endian floats), aligned to be read in place.
-            static TABLE_POINT_BYTES: &super::Aligned<[u8]> =
-                &super::Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/", #file)));
-        };
-        let expr = quote! {
-            {
-                let p: &'static [[#ty; #features]] = bytemuck::try_cast_slice(&TABLE_POINT_BYTES.0).ok()?;
-                if p.len() != #np { return None; }
-                p
-            }
-        };
-        (items, expr, Some((file, bytes)))
-    } else {
-        let points = t
-            .points
-            .iter()
-            .map(|p| {
-                let v: Vec<f64> = p.iter().map(|x| *x as f64).collect();
-                let v = floats(&v, "table point")?;
-                Ok(quote!([#(#v),*]))
-            })
-            .collect::<Result<Vec<_>, EmitError>>()?;
-        let items = quote! {
-            /// Training points' features, in k-d tree order.
-            pub static TABLE_POINTS: [[#ty; #features]; #np] = [#(#points),*];
-        };
-        (items, quote!(&TABLE_POINTS), None)
-    };
+    let points = t
+        .points
+        .iter()
+        .map(|p| {
+            let v: Vec<f64> = p.iter().map(|x| *x as f64).collect();
+            let v = floats(&v, "table point")?;
+            Ok(quote!([#(#v),*]))
+        })
+        .collect::<Result<Vec<_>, EmitError>>()?;
     let split = t.split.iter().map(|v| Literal::u8_unsuffixed(*v));
     let set_of = t.set_of.iter().map(|v| Literal::u16_unsuffixed(*v));
     let set_start = t.set_start.iter().map(|v| Literal::u32_unsuffixed(*v));
@@ -364,8 +277,9 @@ fn table_items(
         t.runs.len(),
         t.problem_hash
     );
-    let tokens = quote! {
-        #points_items
+    Ok(quote! {
+        /// Training points' features, in k-d tree order.
+        pub static TABLE_POINTS: [[#ty; #features]; #np] = [#(#points),*];
         /// Split dimension of each tree node.
         pub static TABLE_SPLIT: [u8; #np] = [#(#split),*];
         /// Working set of each point.
@@ -380,15 +294,14 @@ fn table_items(
             Some(mca_runtime::table::Table {
                 n: #n_lit,
                 scale: [#(#scale),*],
-                points: #points_expr,
+                points: &TABLE_POINTS,
                 split: &TABLE_SPLIT,
                 set_of: &TABLE_SET_OF,
                 set_start: &TABLE_SET_START,
                 runs: &TABLE_RUNS,
             })
         }
-    };
-    Ok((tokens, blob))
+    })
 }
 
 /// Source of `tuned_settings()`: the runtime [`mca_runtime::Settings`] that `settings` holds
@@ -457,13 +370,7 @@ pub fn emit(
 ) -> Result<Emitted, EmitError> {
     FLOAT.with(|f| f.set(settings.float));
     let ty = float_type();
-    let mut items = Vec::new();
-    let mut blobs = Vec::new();
-    for spec in specs {
-        let (tokens, blob) = module(spec, settings)?;
-        items.push(tokens);
-        blobs.extend(blob);
-    }
+    let items = specs.iter().map(module).collect::<Result<Vec<_>, _>>()?;
     let arms = specs.iter().map(|s| {
         let ident = format_ident!("{}", module_name(s.data.n, s.algorithm));
         let alg = s.algorithm.as_str();
@@ -475,15 +382,6 @@ pub fn emit(
         let n = Literal::usize_unsuffixed(s.data.n);
         quote!((#alg, #n))
     });
-    let aligned = if blobs.is_empty() {
-        quote!()
-    } else {
-        quote! {
-            /// 8-byte alignment for an included blob of float values.
-            #[repr(C, align(8))]
-            pub struct Aligned<B: ?Sized>(pub B);
-        }
-    };
     let dispatch = if settings.dispatch {
         let arms = specs.iter().map(|s| {
             let ident = format_ident!("{}", module_name(s.data.n, s.algorithm));
@@ -508,7 +406,6 @@ pub fn emit(
         quote!()
     };
     let file = quote! {
-        #aligned
         #(#items)*
 
         /// Every generated (algorithm, horizon).
@@ -532,5 +429,5 @@ pub fn emit(
     }
     code.push('\n');
     code.push_str(&prettyplease::unparse(&parsed));
-    Ok(Emitted { code, blobs })
+    Ok(Emitted { code })
 }

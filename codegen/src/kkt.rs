@@ -103,6 +103,29 @@ fn split3(c: &[f64; NX]) -> (ChainId, [f64; 3]) {
     }
 }
 
+/// The constrained rows of `formulation`, in the runtime's row order: each quantity's
+/// functional on its chain and its limit (the disc's radius for the braking point).
+fn row_specs(formulation: &Formulation) -> [RowSpec<f64>; ROWS] {
+    let t = &formulation.tuning;
+    let limits = formulation.box_limits();
+    let bound_of = |q: Quantity| {
+        if q == Quantity::SBrk {
+            t.braking.radius
+        } else {
+            limits
+                .iter()
+                .find(|(l, _)| *l == q)
+                .map(|(_, b)| *b)
+                .unwrap_or(f64::INFINITY)
+        }
+    };
+    ROW_QUANTITIES.map(|q| {
+        let (chain, c) = split3(&q.functional(t));
+        let bound = bound_of(q);
+        RowSpec { chain, c, bound }
+    })
+}
+
 impl ProblemData {
     /// Builds the data of `formulation` (its soft tilt-rate flag is a runtime setting and
     /// does not enter the data).
@@ -110,23 +133,7 @@ impl ProblemData {
         let t = &formulation.tuning;
         let n = formulation.n;
         let stage_scale = 2.0 / n as f64;
-        let limits = formulation.box_limits();
-        let bound_of = |q: Quantity| {
-            if q == Quantity::SBrk {
-                t.braking.radius
-            } else {
-                limits
-                    .iter()
-                    .find(|(l, _)| *l == q)
-                    .map(|(_, b)| *b)
-                    .unwrap_or(f64::INFINITY)
-            }
-        };
-        let rows = ROW_QUANTITIES.map(|q| {
-            let (chain, c) = split3(&q.functional(t));
-            let bound = bound_of(q);
-            RowSpec { chain, c, bound }
-        });
+        let rows = row_specs(formulation);
         let fs = formulation.algorithm == Algorithm::FrequencySplitting;
         let w = &t.weights;
         let g = GRAVITY;
@@ -180,65 +187,12 @@ impl ProblemData {
         // K is the Hessian of an LQ problem (states from x₀ = 0, stage cost Q_k on x_k, R on
         // u_k), so its factorization is the Riccati recursion: per stage the gain K_k and
         // H_k⁻¹ = (R + BᵀP_{k+1}B)⁻¹. O(N) values instead of (2N)²/2, solves in O(N).
-        let chain = Chain::new(t.dt);
-        let mut a6 = nalgebra::SMatrix::<f64, NX, NX>::zeros();
-        let mut b6 = nalgebra::SMatrix::<f64, NX, NU>::zeros();
-        for c in 0..2 {
-            for i in 0..3 {
-                for j in 0..3 {
-                    a6[(3 * c + i, 3 * c + j)] = chain.a[i][j];
-                }
-                b6[(3 * c + i, c)] = chain.b[i];
-            }
-        }
-        let r_mat = nalgebra::SMatrix::<f64, NU, NU>::from_diagonal(&nalgebra::Vector2::new(
-            input_weight[0] + sigma,
-            input_weight[1] + sigma,
-        ));
-        let mut q_out = nalgebra::SMatrix::<f64, NX, NX>::zeros();
-        for o in &outputs {
-            let c = nalgebra::SVector::<f64, NX>::from_column_slice(&o.c);
-            q_out += c * c.transpose() * o.weight;
-        }
+        let lq = AdmmLq::new(t.dt, &outputs, input_weight, sigma);
         let mut factors = Vec::with_capacity(rho_levels.len() * n * RICCATI_STAGE);
         for (li, &rho) in rho_levels.iter().enumerate() {
-            // Q of the state x_k (k = 1..N), whose rows sit at index k − 1.
-            let q_of = |k: usize| {
-                let mut q = q_out;
-                for (r, spec) in rows.iter().enumerate() {
-                    let mut c = nalgebra::SVector::<f64, NX>::zeros();
-                    let o = 3 * spec.chain.index();
-                    for i in 0..3 {
-                        c[o + i] = spec.c[i];
-                    }
-                    q += c * c.transpose() * (rho * rho_scale[k - 1][r]);
-                }
-                q
-            };
-            let mut stages = vec![[0.0; RICCATI_STAGE]; n];
-            let mut pm = q_of(n);
-            for k in (0..n).rev() {
-                let h = r_mat + b6.transpose() * pm * b6;
-                let h_inv = h
-                    .try_inverse()
-                    .filter(|_| h[(0, 0)] > 0.0 && h.determinant() > 0.0)
-                    .ok_or(KktError::NotPositiveDefinite(li))?;
-                let gain = -(h_inv * b6.transpose() * pm * a6);
-                let st = &mut stages[k];
-                for i in 0..NU {
-                    for j in 0..NX {
-                        st[i * NX + j] = gain[(i, j)];
-                    }
-                }
-                st[2 * NX] = h_inv[(0, 0)];
-                st[2 * NX + 1] = h_inv[(0, 1)];
-                st[2 * NX + 2] = h_inv[(1, 0)];
-                st[2 * NX + 3] = h_inv[(1, 1)];
-                if k >= 1 {
-                    let next = q_of(k) + a6.transpose() * pm * (a6 + b6 * gain);
-                    pm = (next + next.transpose()) * 0.5;
-                }
-            }
+            let stages = lq
+                .factor(&rows, rho, &rho_scale)
+                .ok_or(KktError::NotPositiveDefinite(li))?;
             factors.extend(stages.into_iter().flatten());
         }
         let wo = &t.washout;
@@ -298,6 +252,101 @@ impl ProblemData {
             rho_scale: &self.rho_scale,
             factors: &self.factors,
         }
+    }
+}
+
+/// The LQ problem whose Hessian is ADMM's matrix `K = P₀ + σI + Aᵀ diag(ρ) A` (one axis: the
+/// chains' A and B, the tracking outputs' state cost, R = input weights + σ).
+struct AdmmLq {
+    a6: nalgebra::SMatrix<f64, NX, NX>,
+    b6: nalgebra::SMatrix<f64, NX, NU>,
+    r_mat: nalgebra::SMatrix<f64, NU, NU>,
+    q_out: nalgebra::SMatrix<f64, NX, NX>,
+}
+
+impl AdmmLq {
+    fn new(
+        dt: f64,
+        outputs: &[OutputSpec<f64>; OUTPUTS],
+        input_weight: [f64; NU],
+        sigma: f64,
+    ) -> Self {
+        let chain = Chain::new(dt);
+        let mut a6 = nalgebra::SMatrix::<f64, NX, NX>::zeros();
+        let mut b6 = nalgebra::SMatrix::<f64, NX, NU>::zeros();
+        for c in 0..2 {
+            for i in 0..3 {
+                for j in 0..3 {
+                    a6[(3 * c + i, 3 * c + j)] = chain.a[i][j];
+                }
+                b6[(3 * c + i, c)] = chain.b[i];
+            }
+        }
+        let r_mat = nalgebra::SMatrix::<f64, NU, NU>::from_diagonal(&nalgebra::Vector2::new(
+            input_weight[0] + sigma,
+            input_weight[1] + sigma,
+        ));
+        let mut q_out = nalgebra::SMatrix::<f64, NX, NX>::zeros();
+        for o in outputs {
+            let c = nalgebra::SVector::<f64, NX>::from_column_slice(&o.c);
+            q_out += c * c.transpose() * o.weight;
+        }
+        Self {
+            a6,
+            b6,
+            r_mat,
+            q_out,
+        }
+    }
+
+    /// The Riccati factorization at penalty level `rho` (row r at stage k weighs
+    /// `rho · rho_scale[k][r]`): per stage k = 0..N−1 the gain `K_k` (row major) then
+    /// `H_k⁻¹`; none if an `H_k` is not positive definite.
+    fn factor(
+        &self,
+        rows: &[RowSpec<f64>; ROWS],
+        rho: f64,
+        rho_scale: &[[f64; ROWS]],
+    ) -> Option<Vec<[f64; RICCATI_STAGE]>> {
+        let (a6, b6) = (&self.a6, &self.b6);
+        let n = rho_scale.len();
+        // Q of the state x_k (k = 1..N), whose rows sit at index k − 1.
+        let q_of = |k: usize| {
+            let mut q = self.q_out;
+            for (r, spec) in rows.iter().enumerate() {
+                let mut c = nalgebra::SVector::<f64, NX>::zeros();
+                let o = 3 * spec.chain.index();
+                for i in 0..3 {
+                    c[o + i] = spec.c[i];
+                }
+                q += c * c.transpose() * (rho * rho_scale[k - 1][r]);
+            }
+            q
+        };
+        let mut stages = vec![[0.0; RICCATI_STAGE]; n];
+        let mut pm = q_of(n);
+        for k in (0..n).rev() {
+            let h = self.r_mat + b6.transpose() * pm * b6;
+            let h_inv = h
+                .try_inverse()
+                .filter(|_| h[(0, 0)] > 0.0 && h.determinant() > 0.0)?;
+            let gain = -(h_inv * b6.transpose() * pm * a6);
+            let st = &mut stages[k];
+            for i in 0..NU {
+                for j in 0..NX {
+                    st[i * NX + j] = gain[(i, j)];
+                }
+            }
+            st[2 * NX] = h_inv[(0, 0)];
+            st[2 * NX + 1] = h_inv[(0, 1)];
+            st[2 * NX + 2] = h_inv[(1, 0)];
+            st[2 * NX + 3] = h_inv[(1, 1)];
+            if k >= 1 {
+                let next = q_of(k) + a6.transpose() * pm * (a6 + b6 * gain);
+                pm = (next + next.transpose()) * 0.5;
+            }
+        }
+        Some(stages)
     }
 }
 

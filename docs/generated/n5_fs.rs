@@ -797,7 +797,7 @@ pub mod n5_fs {
     pub fn table() -> Option<mca_runtime::table::Table<'static, f64>> {
         None
     }
-    /// The runtime's view of this problem (`None` only if the factor blob is unreadable).
+    /// The runtime's view of this problem (always `Some`: the data are the literals above).
     pub fn problem() -> Option<Problem<'static, f64>> {
         Some(Problem {
             n: N,
