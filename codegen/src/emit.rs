@@ -6,8 +6,8 @@
 //! [`Problem`](mca_runtime::problem::Problem) view. Every array is a literal (the largest, the
 //! N = 150 factors, about 2·10⁴ values).
 
+use crate::formulation::Algorithm;
 use crate::kkt::ProblemData;
-use crate::problem::Algorithm;
 use crate::table::TableData;
 use mca_runtime::problem::{ChainId, Target, ROWS};
 use proc_macro2::{Literal, TokenStream};

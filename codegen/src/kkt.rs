@@ -10,8 +10,8 @@
 //! one backward and one forward sweep. Both axes have the same P₀ and A, hence one
 //! factorization per level.
 
+use crate::formulation::{Algorithm, Formulation};
 use crate::model::{Quantity, NU, NX};
-use crate::problem::{Algorithm, Formulation};
 use mca_runtime::problem::{
     ChainId, OutputSpec, Problem, RowSpec, Target, WashoutSpec, OUTPUTS, RICCATI_STAGE, ROWS,
 };

@@ -7,7 +7,7 @@
 //! - [`washout`]: the adaptive washout weights.
 //! - [`filter`]: the Butterworth low-pass and the complementary split of the references.
 //! - [`braking`]: the braking constraints.
-//! - [`problem`]: the step's QP/SOCP in condensed and sparse form.
+//! - [`formulation`]: the step's QP/SOCP in condensed and sparse form.
 //! - [`qp`]: the solver-neutral QP type.
 //! - [`emit`]: the generated solver modules as formatted Rust source.
 //! - [`device`]: f32 source for a device crate at chosen horizons.
@@ -21,15 +21,15 @@ pub mod condense;
 pub mod device;
 pub mod emit;
 pub mod filter;
+pub mod formulation;
 pub mod kkt;
 pub mod model;
-pub mod problem;
 pub mod qp;
 pub mod table;
 pub mod training;
 pub mod tuning;
 pub mod washout;
 
-pub use problem::{Algorithm, AxisPreview, Formulation, StepInput};
+pub use formulation::{Algorithm, AxisPreview, Formulation, StepInput};
 pub use qp::ConeQp;
 pub use tuning::{Tuning, TuningError};

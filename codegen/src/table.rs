@@ -8,8 +8,8 @@
 //! tuning now poses differs from its header's ([`problem_hash`]): build.rs then regenerates
 //! it into `OUT_DIR` with a warning, and `mca tables check` lists it.
 
+use crate::formulation::Algorithm;
 use crate::kkt::ProblemData;
-use crate::problem::Algorithm;
 use crate::tuning::Filter;
 use mca_runtime::table::FEATURES;
 use serde::{Deserialize, Serialize};
@@ -328,7 +328,7 @@ pub fn expected(
     let mut out = Vec::new();
     for &n in &tuning.horizons {
         for algorithm in [Algorithm::FrequencySplitting, Algorithm::Benchmark] {
-            let form = crate::problem::Formulation::new(tuning, algorithm, n);
+            let form = crate::formulation::Formulation::new(tuning, algorithm, n);
             let data = ProblemData::build(&form, &crate::kkt::KktSettings::default())?;
             out.push((
                 Expected {
