@@ -5,7 +5,7 @@
 use mca::plant::{ModelPlant, Plant};
 use mca::{scenario, split};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
-use mca_runtime::problem::{Problem, AXES, NU, NX, ROWS};
+use mca_runtime::problem::{Problem, Row, AXES, NU, NX};
 use mca_runtime::solver::dense::ChainModel;
 use mca_runtime::solver::plan::Plan;
 use mca_runtime::solver::shifted_plan::LastInputs;
@@ -15,7 +15,7 @@ use mca_runtime::StepStatus;
 
 const N: usize = 40;
 /// The disc's row.
-const DISC: usize = ROWS - 1;
+const DISC: usize = Row::SBrk as usize;
 
 /// The slalom's problem at N = 40, frequency splitting, hard tilt rate.
 fn problem() -> Problem<'static, f64> {

@@ -61,6 +61,23 @@ impl<T: Real, const N: usize> Plan<T, N> {
     /// `self ← (1 − t) self + t other`: exact between two plans of one working set whose
     /// targets differ (each is affine in the targets).
     pub fn blend(&mut self, other: &Self, t: T) {
+        self.blend_trajectory(other, t);
+        let s = T::ONE - t;
+        for ax in 0..AXES {
+            for k in 0..N {
+                for r in 0..ROWS {
+                    self.mu[ax][k][r] = s * self.mu[ax][k][r] + t * other.mu[ax][k][r];
+                }
+            }
+        }
+        for k in 0..N {
+            self.nu[k] = s * self.nu[k] + t * other.nu[k];
+        }
+    }
+
+    /// The inputs, states and rows alone of [`Self::blend`] (the multipliers left as they
+    /// are): a plan between two plans from the same state, whatever their working sets.
+    pub fn blend_trajectory(&mut self, other: &Self, t: T) {
         let s = T::ONE - t;
         let mix = |a: &mut T, b: T| *a = s * *a + t * b;
         for ax in 0..AXES {
@@ -73,12 +90,8 @@ impl<T: Real, const N: usize> Plan<T, N> {
                 }
                 for r in 0..ROWS {
                     mix(&mut self.y[ax][k][r], other.y[ax][k][r]);
-                    mix(&mut self.mu[ax][k][r], other.mu[ax][k][r]);
                 }
             }
-        }
-        for k in 0..N {
-            mix(&mut self.nu[k], other.nu[k]);
         }
     }
 

@@ -144,20 +144,7 @@ pub fn blend_toward<T: Real, const N: usize>(
     }
     let t = t.max(T::ZERO);
     if t > T::ZERO {
-        let s = T::ONE - t;
-        for ax in 0..AXES {
-            for k in 0..N {
-                for (a, b) in plan.u[ax][k].iter_mut().zip(&toward.u[ax][k]) {
-                    *a = s * *a + t * *b;
-                }
-                for (a, b) in plan.x[ax][k].iter_mut().zip(&toward.x[ax][k]) {
-                    *a = s * *a + t * *b;
-                }
-                for (a, b) in plan.y[ax][k].iter_mut().zip(&toward.y[ax][k]) {
-                    *a = s * *a + t * *b;
-                }
-            }
-        }
+        plan.blend_trajectory(toward, t);
     }
     t
 }
