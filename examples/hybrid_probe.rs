@@ -212,7 +212,7 @@ fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
     let drive = scenario::load(name, tuning.dt).unwrap();
     let refs = split::references(&drive, drive.default_scale, &tuning.filter);
     let form = Formulation::new(&tuning, alg, N).with_soft_tilt_rate(soft);
-    let data = mca_codegen::kkt::ProblemData::build(&form, &Default::default()).unwrap();
+    let data = mca_codegen::ProblemData::build(&form, &Default::default()).unwrap();
     let d32: &'static _ = Box::leak(Box::new(data.to_f32()));
     let mut settings = Settings::<f32> {
         soft_tilt_rate: soft,

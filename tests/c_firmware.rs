@@ -9,7 +9,7 @@
 //! largest command (as the Rust firmware's test); the test also reports how many are
 //! bit-identical, and requires the same status on every step.
 
-use mca_codegen::kkt::{KktSettings, ProblemData};
+use mca_codegen::{kkt::KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, Tuning};
 use mca_runtime::demo::{self, DemoConfig};
 use mca_runtime::solver::admm::AdmmSettings;

@@ -4,7 +4,7 @@
 use mca::plant::{ModelPlant, Plant};
 use mca::scenario;
 use mca::split;
-use mca_codegen::kkt::{KktSettings, ProblemData};
+use mca_codegen::{kkt::KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, Tuning};
 use mca_runtime::solver::{References, Settings, Solver};
 use mca_runtime::Real;

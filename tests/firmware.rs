@@ -10,7 +10,7 @@
 //! (Rust does not contract to FMA, `sqrtf` is correctly rounded on both), so the commands must
 //! agree to 1e-5 of the largest command magnitude (in practice they are bit-identical).
 
-use mca_codegen::kkt::{KktSettings, ProblemData};
+use mca_codegen::{kkt::KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, Tuning};
 use mca_runtime::demo::{self, DemoConfig};
 use mca_runtime::solver::{References, Settings, Solver};
@@ -79,14 +79,20 @@ fn host_f32<const N: usize>(data: &ProblemData) -> Vec<([f64; 4], f64)> {
     let mut solver = Box::new(Solver::<f32, N>::new(d32.problem(), Settings::default()).unwrap());
     let mut refs = Box::new(References::<f32, N>::default());
     let mut out = Vec::new();
-    demo::run(&mut solver, &mut refs, &cfg(), data.dt as f32, |s| {
-        let c = s.output.command;
-        let e = (0..2)
-            .map(|a| (s.f[a] - s.f_ref[a]) as f64)
-            .map(|e| e * e)
-            .sum::<f64>();
-        out.push(([c[0][0], c[0][1], c[1][0], c[1][1]].map(|v| v as f64), e));
-    });
+    demo::run(
+        &mut solver,
+        &mut refs,
+        &cfg(),
+        data.problem().dt as f32,
+        |s| {
+            let c = s.output.command;
+            let e = (0..2)
+                .map(|a| (s.f[a] - s.f_ref[a]) as f64)
+                .map(|e| e * e)
+                .sum::<f64>();
+            out.push(([c[0][0], c[0][1], c[1][0], c[1][1]].map(|v| v as f64), e));
+        },
+    );
     out
 }
 
@@ -94,7 +100,7 @@ fn host_f64<const N: usize>(data: &ProblemData) -> Vec<([f64; 4], f64)> {
     let mut solver = Box::new(Solver::<f64, N>::new(data.problem(), Settings::default()).unwrap());
     let mut refs = Box::new(References::<f64, N>::default());
     let mut out = Vec::new();
-    demo::run(&mut solver, &mut refs, &cfg(), data.dt, |s| {
+    demo::run(&mut solver, &mut refs, &cfg(), data.problem().dt, |s| {
         let c = s.output.command;
         let e = (0..2)
             .map(|a| s.f[a] - s.f_ref[a])

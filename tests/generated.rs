@@ -12,7 +12,7 @@ use mca::plant::{ModelPlant, Plant};
 use mca::reference_solver;
 use mca::scenario;
 use mca::split;
-use mca_codegen::kkt::{KktSettings, ProblemData};
+use mca_codegen::{kkt::KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use mca_runtime::problem::Problem;
 use mca_runtime::solver::{References, Settings, Solver};

@@ -4,7 +4,7 @@
 //! generated_sample`), and that it compiles and solves.
 
 use mca_codegen::emit::{self, EmitSettings, ModuleSpec};
-use mca_codegen::kkt::{KktSettings, ProblemData};
+use mca_codegen::{kkt::KktSettings, ProblemData};
 use mca_codegen::{Algorithm, Formulation, Tuning};
 
 #[allow(dead_code)] // the module's constants are there to be read

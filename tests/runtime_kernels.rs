@@ -1,7 +1,7 @@
 //! The runtime's structure-exploiting kernels against the generator's dense condensed matrices:
 //! the forward simulation is `A u + b`, the adjoint sweep is `Aᵀ w`.
 
-use mca_codegen::kkt::{KktSettings, ROW_QUANTITIES};
+use mca_codegen::{kkt::KktSettings, model::ROW_QUANTITIES};
 use mca_codegen::{Algorithm, Formulation, Tuning};
 use mca_runtime::predict::{adjoint_rows, rows_of, simulate};
 use mca_runtime::problem::ROWS;
@@ -9,9 +9,9 @@ use proptest::prelude::*;
 
 const N: usize = 12;
 
-fn setup() -> (Formulation, mca_codegen::kkt::ProblemData) {
+fn setup() -> (Formulation, mca_codegen::ProblemData) {
     let form = Formulation::new(&Tuning::default(), Algorithm::FrequencySplitting, N);
-    let data = mca_codegen::kkt::ProblemData::build(&form, &KktSettings::default()).unwrap();
+    let data = mca_codegen::ProblemData::build(&form, &KktSettings::default()).unwrap();
     (form, data)
 }
 

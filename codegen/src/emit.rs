@@ -6,8 +6,8 @@
 //! [`Problem`](mca_runtime::problem::Problem) view. Every array is a literal (the largest, the
 //! N = 150 factors, about 2·10⁴ values).
 
+use crate::data::ProblemData;
 use crate::formulation::Algorithm;
-use crate::kkt::ProblemData;
 use crate::table::TableData;
 use mca_runtime::problem::{ChainId, Target, ROWS};
 use proc_macro2::{Literal, TokenStream};
@@ -113,7 +113,7 @@ fn floats(v: &[f64], what: &str) -> Result<Vec<TokenStream>, EmitError> {
 }
 
 fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
-    let d = spec.data;
+    let d = spec.data.problem();
     let name = module_name(d.n, spec.algorithm);
     let ident = format_ident!("{}", name);
     let n = d.n;
@@ -152,16 +152,15 @@ fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
             Ok(quote!(OutputSpec { c: [#(#c),*], weight: #w, target: #t }))
         })
         .collect::<Result<Vec<_>, EmitError>>()?;
-    let chain = d.chain();
-    let ca = chain
-        .a
+    let ca = d
+        .chain_a
         .iter()
         .map(|r| {
             let v = floats(r, "chain A")?;
             Ok(quote!([#(#v),*]))
         })
         .collect::<Result<Vec<_>, EmitError>>()?;
-    let cb = floats(&chain.b, "chain B")?;
+    let cb = floats(&d.chain_b, "chain B")?;
     let iw = floats(&d.input_weight, "input weight")?;
     let w = &d.washout;
     let (k1, k2, k3, delta, s_0, theta_0) = (
@@ -178,7 +177,7 @@ fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
         f(d.w_delta, "w_delta")?,
         f(d.sigma, "sigma")?,
     );
-    let levels = floats(&d.rho_levels, "rho levels")?;
+    let levels = floats(d.rho_levels, "rho levels")?;
     let n_levels = Literal::usize_unsuffixed(levels.len());
     let scale = d
         .rho_scale
@@ -192,7 +191,7 @@ fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
     let ty = float_type();
     let n_factors = Literal::usize_unsuffixed(d.factors.len());
 
-    let factors = floats(&d.factors, "factors")?;
+    let factors = floats(d.factors, "factors")?;
 
     let table_items = table_items(spec.table, n)?;
     let tokens = quote! {
@@ -372,21 +371,21 @@ pub fn emit(
     let ty = float_type();
     let items = specs.iter().map(module).collect::<Result<Vec<_>, _>>()?;
     let arms = specs.iter().map(|s| {
-        let ident = format_ident!("{}", module_name(s.data.n, s.algorithm));
+        let ident = format_ident!("{}", module_name(s.data.problem().n, s.algorithm));
         let alg = s.algorithm.as_str();
-        let n = Literal::usize_unsuffixed(s.data.n);
+        let n = Literal::usize_unsuffixed(s.data.problem().n);
         quote!((#alg, #n) => #ident::problem(),)
     });
     let list = specs.iter().map(|s| {
         let alg = s.algorithm.as_str();
-        let n = Literal::usize_unsuffixed(s.data.n);
+        let n = Literal::usize_unsuffixed(s.data.problem().n);
         quote!((#alg, #n))
     });
     let dispatch = if settings.dispatch {
         let arms = specs.iter().map(|s| {
-            let ident = format_ident!("{}", module_name(s.data.n, s.algorithm));
+            let ident = format_ident!("{}", module_name(s.data.problem().n, s.algorithm));
             let alg = s.algorithm.as_str();
-            let n = Literal::usize_unsuffixed(s.data.n);
+            let n = Literal::usize_unsuffixed(s.data.problem().n);
             quote!((#alg, #n) => Some(visitor.visit::<{ #ident::N }>(#ident::problem()?, #ident::table())),)
         });
         quote! {

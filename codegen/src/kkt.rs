@@ -1,5 +1,5 @@
-//! The generated solver's data: the step problem split for ADMM, and the KKT factorizations
-//! that do not change online.
+//! The generated solver's KKT factorizations: ADMM's parameters and the factors of its matrix,
+//! which do not change online.
 //!
 //! Per axis the condensed QP is `½uᵀP₀u + qᵀu + Σ g(Au + b)` (see `mca_runtime::problem`).
 //! P₀ holds the output-tracking and input-weight terms, which are fixed for a tuning,
@@ -10,13 +10,10 @@
 //! one backward and one forward sweep. Both axes have the same P₀ and A, hence one
 //! factorization per level.
 
-use crate::formulation::{Algorithm, Formulation};
-use crate::model::{Quantity, NU, NX};
-use mca_runtime::problem::{
-    ChainId, OutputSpec, Problem, RowSpec, Target, WashoutSpec, OUTPUTS, RICCATI_STAGE, ROWS,
-};
-use mca_runtime::{Chain, GRAVITY};
-use nalgebra::DMatrix;
+use crate::formulation::Formulation;
+use crate::model::{Quantity, NU, NX, ROW_QUANTITIES};
+use mca_runtime::problem::{Problem, RowSpec, RICCATI_STAGE, ROWS};
+use nalgebra::{DMatrix, SMatrix, SVector};
 
 /// How the generator sets the ADMM parameters. Plain data, with documented defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,46 +41,6 @@ impl Default for KktSettings {
     }
 }
 
-/// The quantities of the rows, in the runtime's row order.
-pub const ROW_QUANTITIES: [Quantity; ROWS] = [
-    Quantity::Omega,
-    Quantity::Theta,
-    Quantity::ThetaBrk,
-    Quantity::V,
-    Quantity::A,
-    Quantity::S,
-    Quantity::SBrk,
-];
-
-/// The data of one generated problem, owned (the runtime's [`Problem`] borrows it).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ProblemData {
-    /// Horizon N.
-    pub n: usize,
-    /// Sample time, s.
-    pub dt: f64,
-    /// The rows (bounds, functionals, ρ scaling).
-    pub rows: [RowSpec<f64>; ROWS],
-    /// The tracked outputs.
-    pub outputs: [OutputSpec<f64>; OUTPUTS],
-    /// `2 w_j / N`, `2 w_αj / N`.
-    pub input_weight: [f64; NU],
-    /// Washout parameters (θ_0 in rad).
-    pub washout: WashoutSpec<f64>,
-    /// `2 / N`.
-    pub stage_scale: f64,
-    /// w_δ.
-    pub w_delta: f64,
-    /// σ.
-    pub sigma: f64,
-    /// ρ levels, ascending.
-    pub rho_levels: Vec<f64>,
-    /// Relative ρ per stage and row.
-    pub rho_scale: Vec<[f64; ROWS]>,
-    /// Riccati factorization per level: per stage `K_k` (2×6, row major) then `H_k⁻¹` (2×2).
-    pub factors: Vec<f64>,
-}
-
 /// Why the data could not be built.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum KktError {
@@ -95,71 +52,37 @@ pub enum KktError {
     NonFinite(&'static str),
 }
 
-fn split3(c: &[f64; NX]) -> (ChainId, [f64; 3]) {
-    if c[3..].iter().all(|&v| v == 0.0) {
-        (ChainId::Translation, [c[0], c[1], c[2]])
-    } else {
-        (ChainId::Tilt, [c[3], c[4], c[5]])
-    }
+/// ADMM's parameters for one problem and the factorization of its matrix at every ρ level:
+/// the slices of the runtime's [`Problem`], and σ.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KktFactors {
+    /// ADMM's proximal weight σ on the inputs.
+    pub sigma: f64,
+    /// ρ levels, ascending.
+    pub rho_levels: Vec<f64>,
+    /// Relative ρ per stage and row.
+    pub rho_scale: Vec<[f64; ROWS]>,
+    /// Riccati factorization per level: per stage `K_k` (2×6, row major) then `H_k⁻¹` (2×2).
+    pub factors: Vec<f64>,
 }
 
-/// The constrained rows of `formulation`, in the runtime's row order: each quantity's
-/// functional on its chain and its limit (the disc's radius for the braking point).
-fn row_specs(formulation: &Formulation) -> [RowSpec<f64>; ROWS] {
-    let t = &formulation.tuning;
-    let limits = formulation.box_limits();
-    let bound_of = |q: Quantity| {
-        if q == Quantity::SBrk {
-            t.braking.radius
-        } else {
-            limits
-                .iter()
-                .find(|(l, _)| *l == q)
-                .map(|(_, b)| *b)
-                .unwrap_or(f64::INFINITY)
-        }
-    };
-    ROW_QUANTITIES.map(|q| {
-        let (chain, c) = split3(&q.functional(t));
-        let bound = bound_of(q);
-        RowSpec { chain, c, bound }
-    })
-}
-
-impl ProblemData {
-    /// Builds the data of `formulation` (its soft tilt-rate flag is a runtime setting and
-    /// does not enter the data).
-    pub fn build(formulation: &Formulation, settings: &KktSettings) -> Result<Self, KktError> {
-        let t = &formulation.tuning;
+impl KktFactors {
+    /// σ, the ρ levels and the factorizations for `problem`, whose rows, outputs and input
+    /// weights are those of `formulation` (its slices and σ are not read).
+    pub fn build(
+        formulation: &Formulation,
+        problem: &Problem<'_, f64>,
+        settings: &KktSettings,
+    ) -> Result<Self, KktError> {
         let n = formulation.n;
-        let stage_scale = 2.0 / n as f64;
-        let rows = row_specs(formulation);
-        let fs = formulation.algorithm == Algorithm::FrequencySplitting;
-        let w = &t.weights;
-        let g = GRAVITY;
-        let outputs = [
-            OutputSpec {
-                c: [0.0, 0.0, 1.0, g, 0.0, 0.0],
-                weight: stage_scale * w.w_f,
-                target: Target::F,
-            },
-            OutputSpec {
-                c: [0.0, 0.0, 0.0, g, 0.0, 0.0],
-                weight: if fs { stage_scale * w.w_g } else { 0.0 },
-                target: Target::G,
-            },
-            OutputSpec {
-                c: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
-                weight: if fs { stage_scale * w.w_a } else { 0.0 },
-                target: Target::A,
-            },
-        ];
-        let input_weight = [stage_scale * w.w_j, stage_scale * w.w_alpha_j];
-
         // P₀ and AᵀDA (D = diag(1/bound²)) from the prediction maps.
         let dim = NU * n;
         let mut p0 = DMatrix::<f64>::zeros(dim, dim);
-        for (o, q) in outputs.iter().zip([Quantity::F, Quantity::G, Quantity::A]) {
+        for (o, q) in problem
+            .outputs
+            .iter()
+            .zip([Quantity::F, Quantity::G, Quantity::A])
+        {
             if o.weight != 0.0 {
                 let m = &formulation.map(q).m;
                 p0 += (m.transpose() * m) * o.weight;
@@ -167,13 +90,18 @@ impl ProblemData {
         }
         for k in 0..n {
             for i in 0..NU {
-                p0[(NU * k + i, NU * k + i)] += input_weight[i];
+                p0[(NU * k + i, NU * k + i)] += problem.input_weight[i];
             }
         }
         let sigma = settings.sigma_rel * p0.trace() / dim as f64;
         // Rows are measured against their limits: ρ scale 1/bound² (every stage alike),
         // centred on ρ̄ = tr P₀ / tr(Aᵀ D A), which balances the two parts of K.
-        let rho_scale = vec![rows.map(|r| r.bound.powf(-settings.rho_bound_power)); n];
+        let rho_scale = vec![
+            problem
+                .rows
+                .map(|r| r.bound.powf(-settings.rho_bound_power));
+            n
+        ];
         let mut ata = DMatrix::<f64>::zeros(dim, dim);
         for (r, q) in ROW_QUANTITIES.iter().enumerate() {
             let m = &formulation.map(*q).m;
@@ -187,108 +115,55 @@ impl ProblemData {
         // K is the Hessian of an LQ problem (states from x₀ = 0, stage cost Q_k on x_k, R on
         // u_k), so its factorization is the Riccati recursion: per stage the gain K_k and
         // H_k⁻¹ = (R + BᵀP_{k+1}B)⁻¹. O(N) values instead of (2N)²/2, solves in O(N).
-        let lq = AdmmLq::new(t.dt, &outputs, input_weight, sigma);
+        let lq = AdmmLq::new(problem, sigma);
         let mut factors = Vec::with_capacity(rho_levels.len() * n * RICCATI_STAGE);
         for (li, &rho) in rho_levels.iter().enumerate() {
             let stages = lq
-                .factor(&rows, rho, &rho_scale)
+                .factor(&problem.rows, rho, &rho_scale)
                 .ok_or(KktError::NotPositiveDefinite(li))?;
             factors.extend(stages.into_iter().flatten());
         }
-        let wo = &t.washout;
-        let data = Self {
-            n,
-            dt: t.dt,
-            rows,
-            outputs,
-            input_weight,
-            washout: WashoutSpec {
-                k1: wo.k1,
-                k2: wo.k2,
-                k3: wo.k3,
-                delta: wo.delta,
-                s_0: wo.s_0,
-                theta_0: wo.theta_0_deg.to_radians(),
-            },
-            stage_scale,
-            w_delta: t.soft_tilt_rate.w_delta,
+        if !factors.iter().chain(&rho_levels).all(|v| v.is_finite()) {
+            return Err(KktError::NonFinite("factors"));
+        }
+        Ok(Self {
             sigma,
             rho_levels,
             rho_scale,
             factors,
-        };
-        if !data
-            .factors
-            .iter()
-            .chain(&data.rho_levels)
-            .all(|v| v.is_finite())
-        {
-            return Err(KktError::NonFinite("factors"));
-        }
-        Ok(data)
-    }
-
-    /// The chain matrices of the runtime model at this sample time.
-    pub fn chain(&self) -> Chain {
-        Chain::new(self.dt)
-    }
-
-    /// The runtime's view of the data.
-    pub fn problem(&self) -> Problem<'_, f64> {
-        let chain = self.chain();
-        Problem {
-            n: self.n,
-            dt: self.dt,
-            chain_a: chain.a,
-            chain_b: chain.b,
-            rows: self.rows,
-            outputs: self.outputs,
-            input_weight: self.input_weight,
-            washout: self.washout,
-            stage_scale: self.stage_scale,
-            w_delta: self.w_delta,
-            sigma: self.sigma,
-            rho_levels: &self.rho_levels,
-            rho_scale: &self.rho_scale,
-            factors: &self.factors,
-        }
+        })
     }
 }
 
 /// The LQ problem whose Hessian is ADMM's matrix `K = P₀ + σI + Aᵀ diag(ρ) A` (one axis: the
 /// chains' A and B, the tracking outputs' state cost, R = input weights + σ).
 struct AdmmLq {
-    a6: nalgebra::SMatrix<f64, NX, NX>,
-    b6: nalgebra::SMatrix<f64, NX, NU>,
-    r_mat: nalgebra::SMatrix<f64, NU, NU>,
-    q_out: nalgebra::SMatrix<f64, NX, NX>,
+    a6: SMatrix<f64, NX, NX>,
+    b6: SMatrix<f64, NX, NU>,
+    r_mat: SMatrix<f64, NU, NU>,
+    q_out: SMatrix<f64, NX, NX>,
 }
 
 impl AdmmLq {
-    fn new(
-        dt: f64,
-        outputs: &[OutputSpec<f64>; OUTPUTS],
-        input_weight: [f64; NU],
-        sigma: f64,
-    ) -> Self {
-        let chain = Chain::new(dt);
-        let mut a6 = nalgebra::SMatrix::<f64, NX, NX>::zeros();
-        let mut b6 = nalgebra::SMatrix::<f64, NX, NU>::zeros();
+    fn new(problem: &Problem<'_, f64>, sigma: f64) -> Self {
+        let input_weight = problem.input_weight;
+        let mut a6 = SMatrix::<f64, NX, NX>::zeros();
+        let mut b6 = SMatrix::<f64, NX, NU>::zeros();
         for c in 0..2 {
             for i in 0..3 {
                 for j in 0..3 {
-                    a6[(3 * c + i, 3 * c + j)] = chain.a[i][j];
+                    a6[(3 * c + i, 3 * c + j)] = problem.chain_a[i][j];
                 }
-                b6[(3 * c + i, c)] = chain.b[i];
+                b6[(3 * c + i, c)] = problem.chain_b[i];
             }
         }
-        let r_mat = nalgebra::SMatrix::<f64, NU, NU>::from_diagonal(&nalgebra::Vector2::new(
+        let r_mat = SMatrix::<f64, NU, NU>::from_diagonal(&nalgebra::Vector2::new(
             input_weight[0] + sigma,
             input_weight[1] + sigma,
         ));
-        let mut q_out = nalgebra::SMatrix::<f64, NX, NX>::zeros();
-        for o in outputs {
-            let c = nalgebra::SVector::<f64, NX>::from_column_slice(&o.c);
+        let mut q_out = SMatrix::<f64, NX, NX>::zeros();
+        for o in &problem.outputs {
+            let c = SVector::<f64, NX>::from_column_slice(&o.c);
             q_out += c * c.transpose() * o.weight;
         }
         Self {
@@ -314,7 +189,7 @@ impl AdmmLq {
         let q_of = |k: usize| {
             let mut q = self.q_out;
             for (r, spec) in rows.iter().enumerate() {
-                let mut c = nalgebra::SVector::<f64, NX>::zeros();
+                let mut c = SVector::<f64, NX>::zeros();
                 let o = 3 * spec.chain.index();
                 for i in 0..3 {
                     c[o + i] = spec.c[i];
@@ -347,72 +222,5 @@ impl AdmmLq {
             }
         }
         Some(stages)
-    }
-}
-
-/// [`ProblemData`] rounded to `f32` (what the emitter writes for a single-precision target),
-/// for host runs of the f32 solver.
-#[derive(Clone, Debug)]
-pub struct ProblemDataF32 {
-    base: Problem<'static, f32>,
-    rho_levels: Vec<f32>,
-    rho_scale: Vec<[f32; ROWS]>,
-    factors: Vec<f32>,
-}
-
-impl ProblemData {
-    /// The data rounded to nearest `f32`.
-    pub fn to_f32(&self) -> ProblemDataF32 {
-        let p = self.problem();
-        let c = |x: f64| x as f32;
-        let base = Problem::<'static, f32> {
-            n: p.n,
-            dt: c(p.dt),
-            chain_a: p.chain_a.map(|r| r.map(c)),
-            chain_b: p.chain_b.map(c),
-            rows: p.rows.map(|r| RowSpec {
-                chain: r.chain,
-                c: r.c.map(c),
-                bound: c(r.bound),
-            }),
-            outputs: p.outputs.map(|o| OutputSpec {
-                c: o.c.map(c),
-                weight: c(o.weight),
-                target: o.target,
-            }),
-            input_weight: p.input_weight.map(c),
-            washout: WashoutSpec {
-                k1: c(p.washout.k1),
-                k2: c(p.washout.k2),
-                k3: c(p.washout.k3),
-                delta: c(p.washout.delta),
-                s_0: c(p.washout.s_0),
-                theta_0: c(p.washout.theta_0),
-            },
-            stage_scale: c(p.stage_scale),
-            w_delta: c(p.w_delta),
-            sigma: c(p.sigma),
-            rho_levels: &[],
-            rho_scale: &[],
-            factors: &[],
-        };
-        ProblemDataF32 {
-            base,
-            rho_levels: self.rho_levels.iter().map(|&x| c(x)).collect(),
-            rho_scale: self.rho_scale.iter().map(|r| r.map(c)).collect(),
-            factors: self.factors.iter().map(|&x| c(x)).collect(),
-        }
-    }
-}
-
-impl ProblemDataF32 {
-    /// The runtime's view of the f32 data.
-    pub fn problem(&self) -> Problem<'_, f32> {
-        Problem {
-            rho_levels: &self.rho_levels,
-            rho_scale: &self.rho_scale,
-            factors: &self.factors,
-            ..self.base
-        }
     }
 }

@@ -11,13 +11,15 @@
 //! - [`qp`]: the solver-neutral QP type.
 //! - [`emit`]: the generated solver modules as formatted Rust source.
 //! - [`device`]: f32 source for a device crate at chosen horizons.
-//! - [`kkt`]: the generated solver's data and its offline KKT factorizations.
+//! - [`data`]: the data of one generated problem (what the emitter writes).
+//! - [`kkt`]: ADMM's parameters and its offline KKT factorizations.
 //! - [`table`]: explicit tables as files, their header and staleness; their construction.
 //! - [`training`]: the generated drives the tables are trained on, solved exactly.
 #![warn(missing_docs)]
 
 pub mod braking;
 pub mod condense;
+pub mod data;
 pub mod device;
 pub mod emit;
 pub mod filter;
@@ -30,6 +32,7 @@ pub mod training;
 pub mod tuning;
 pub mod washout;
 
+pub use data::ProblemData;
 pub use formulation::{Algorithm, AxisPreview, Formulation, StepInput};
 pub use qp::ConeQp;
 pub use tuning::{Tuning, TuningError};

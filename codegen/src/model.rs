@@ -40,6 +40,17 @@ pub enum Quantity {
     ThetaBrk,
 }
 
+/// The quantities of the runtime's rows ([`mca_runtime::problem::Row`]), in its row order.
+pub const ROW_QUANTITIES: [Quantity; mca_runtime::problem::ROWS] = [
+    Quantity::Omega,
+    Quantity::Theta,
+    Quantity::ThetaBrk,
+    Quantity::V,
+    Quantity::A,
+    Quantity::S,
+    Quantity::SBrk,
+];
+
 impl Quantity {
     /// The functional `c` with `quantity = c·x` for the axis state `x = [s, v, a, θ, ω, α]`.
     pub fn functional(self, tuning: &Tuning) -> [f64; NX] {

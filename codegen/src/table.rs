@@ -8,8 +8,8 @@
 //! tuning now poses differs from its header's ([`problem_hash`]): build.rs then regenerates
 //! it into `OUT_DIR` with a warning, and `mca tables check` lists it.
 
+use crate::data::ProblemData;
 use crate::formulation::Algorithm;
-use crate::kkt::ProblemData;
 use crate::tuning::Filter;
 use mca_runtime::table::FEATURES;
 use serde::{Deserialize, Serialize};
@@ -99,6 +99,7 @@ pub fn file_name(n: usize, algorithm: Algorithm) -> String {
 /// model, rows and limits, outputs and weights, washout, slack weight; not ADMM's ρ levels or
 /// factors) and the filter that makes the training references. FNV-1a over the values' bits.
 pub fn problem_hash(data: &ProblemData, filter: &Filter) -> u64 {
+    let data = data.problem();
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     let mut eat = |x: f64| {
         for b in x.to_bits().to_le_bytes() {
@@ -269,7 +270,7 @@ pub fn train(
     let hash = problem_hash(data, &tuning.filter);
     macro_rules! horizons {
         ($($n:literal),*) => {
-            match data.n {
+            match data.problem().n {
                 $($n => crate::training::samples::<$n>(data, tuning, settings),)*
                 _ => return None,
             }
@@ -281,7 +282,7 @@ pub fn train(
         header: TableHeader {
             format: FORMAT_VERSION,
             problem_hash: hash,
-            horizon: data.n as u32,
+            horizon: data.problem().n as u32,
             algorithm: algorithm.as_str().to_string(),
             features: FEATURES as u32,
             points: table.points.len() as u32,

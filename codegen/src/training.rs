@@ -9,8 +9,8 @@
 //! step that ends exactly contributes its feature (`mca_runtime::table::feature`) and its
 //! optimal working set.
 
+use crate::data::ProblemData;
 use crate::filter::complementary_split;
-use crate::kkt::ProblemData;
 use crate::tuning::Tuning;
 use mca_runtime::problem::{AXES, NX};
 use mca_runtime::solver::stage_problem::{tracking_hessian, washout_weights, StageProblem};

@@ -24,7 +24,7 @@
 //! splitting; a build script emits the same data as `static`s), stepped once at rest:
 //!
 //! ```
-//! use mca_codegen::kkt::{KktSettings, ProblemData};
+//! use mca_codegen::{kkt::KktSettings, ProblemData};
 //! use mca_codegen::{Algorithm, Formulation, Tuning};
 //! use mca_runtime::{References, Settings, Solver, StepStatus, AXES, NX};
 //!

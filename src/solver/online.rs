@@ -4,7 +4,7 @@
 //! The runtime solver is sized at compile time (`Solver<f64, N>`); this module hides N behind
 //! a trait object so the simulation loop can pick a horizon at run time.
 
-use mca_codegen::kkt::{KktSettings, ProblemData};
+use mca_codegen::{kkt::KktSettings, ProblemData};
 use mca_codegen::{Formulation, StepInput};
 use mca_runtime::problem::{Problem, WithHorizon};
 use mca_runtime::solver::{References, Settings, Solver, StepStats};
