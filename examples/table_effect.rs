@@ -8,8 +8,9 @@
 //!   the table.
 //!
 //! `cargo run --release --example table_effect -- [SCENARIO ...] [--steps K]`
-use mca::online::{self, OnlineSolver};
+use mca::online;
 use mca::plant::{ModelPlant, Plant};
+use mca::solver::StepSolver;
 use mca::{scenario, split};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use mca_runtime::solver::{Settings, TableUse};
@@ -45,17 +46,18 @@ impl Tally {
     }
 }
 
-fn run(inputs: &[StepInput], mut solver: Box<dyn OnlineSolver>, cold: bool) -> Tally {
+fn run(inputs: &[StepInput], mut solver: Box<dyn StepSolver>, cold: bool) -> Tally {
     let mut t = Tally::default();
     for input in inputs {
         if cold {
             solver.reset();
         }
         let s = solver.step(input);
-        t.work.push(s.stats.work);
-        t.solves += s.stats.refine.solves as u64;
-        t.tried += s.stats.table_tried as usize;
-        t.hits += s.stats.table_hit as usize;
+        let stats = s.stats.unwrap_or_default();
+        t.work.push(stats.work);
+        t.solves += stats.refine.solves as u64;
+        t.tried += stats.table_tried as usize;
+        t.hits += stats.table_hit as usize;
         t.unsolved += (!s.status.is_solved()) as usize;
     }
     t

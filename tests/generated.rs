@@ -78,8 +78,9 @@ fn check_against_reference(name: &str, alg: Algorithm, every: usize) -> usize {
             preview: [refs[0].preview(i, n), refs[1].preview(i, n)],
         };
         let step = solver.step(&input);
+        let stats = step.stats.expect("the generated solver reports its work");
         let sampled = i % every == 0;
-        if sampled || step.stats.refine.certified {
+        if sampled || stats.refine.certified {
             // Clarabel on the condensed form, the very variables the generated solver has (the
             // sparse form's optimum sits up to 2e-6 relative low on some slalom steps: its
             // dynamics rows hold only to its tolerance).
@@ -92,10 +93,10 @@ fn check_against_reference(name: &str, alg: Algorithm, every: usize) -> usize {
                 r.status
             );
             let what = format!("{name} {} step {i}", alg.as_str());
-            assert_eq!(step.status, StepStatus::Solved, "{what}: {:?}", step.stats);
+            assert_eq!(step.status, StepStatus::Solved, "{what}: {stats:?}");
             assert_exact(&qp, solver.plan(), r.objective, &what);
             checked += sampled as usize;
-            certified += step.stats.refine.certified as usize;
+            certified += stats.refine.certified as usize;
         }
         plant.step(step.command);
     }

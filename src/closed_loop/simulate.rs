@@ -1,22 +1,23 @@
 //! Closed-loop simulation: at every sample the MPC sees the measured plant state and the
 //! previewed references, its first move is applied to the plant for one sample.
 //!
-//! If a step does not solve, the loop goes on with the previous plan shifted by one sample
-//! (the standard MPC fallback: that plan was feasible for the model), or zero jerk once it is
-//! used up; the step's status records it and the summary counts it as a solver failure.
+//! If a step does not solve, the loop goes on with the solver's fallback (one policy for
+//! both solvers, see `crate::solver`: the last solved plan shifted, every command limited to
+//! the next state's limits); the step's status records it and the summary counts it as a
+//! solver failure.
 
 use super::compensation::Observed;
 use crate::emulator::{ActuatorUse, EmulatorParams};
 use crate::metrics::{self, Summary};
-use crate::online::OnlineSolver;
 use crate::plant::{ModelPlant, Plant};
 use crate::preview::{self, Preview};
-use crate::reference_solver;
 use crate::scenario::Drive;
+use crate::solver::reference_solver::ClarabelReference;
+use crate::solver::timing::least_time;
+use crate::solver::{SolverStep, StepSolver};
 use crate::split::{self, AxisReference};
-use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
+use mca_codegen::{Formulation, StepInput, Tuning};
 use mca_runtime::solver::Settings;
-use std::time::Instant;
 
 pub use super::config::{Compensation, Cueing, PlantKind, SimConfig, SolverKind};
 pub use super::step_record::{StepOutcome, TraceRow};
@@ -97,7 +98,7 @@ pub fn online_settings(cfg: &SimConfig) -> Settings<f64> {
 pub fn generated_solver_with(
     cfg: &SimConfig,
     settings: Settings<f64>,
-) -> Result<Box<dyn OnlineSolver>, NotAvailable> {
+) -> Result<Box<dyn StepSolver>, NotAvailable> {
     let alg = cfg.algorithm.as_str();
     if !crate::generated::GENERATED.contains(&(alg, cfg.horizon)) {
         let horizons: Vec<String> = crate::generated::HORIZONS
@@ -126,7 +127,7 @@ pub fn generated_solver_with(
 /// The generated solver for a run's algorithm and horizon. The solvers are generated from
 /// `mca.toml` at build time; a run whose tuning differs from it in anything but the online
 /// settings and the scale would solve a different problem, so that is refused.
-pub fn generated_solver(cfg: &SimConfig) -> Result<Box<dyn OnlineSolver>, NotAvailable> {
+pub fn generated_solver(cfg: &SimConfig) -> Result<Box<dyn StepSolver>, NotAvailable> {
     generated_solver_with(cfg, online_settings(cfg))
 }
 
@@ -208,7 +209,7 @@ fn run<P: Plant>(
     drive: &Drive,
     cfg: &SimConfig,
     mut plant: Observed<P>,
-    mut online: Option<Box<dyn OnlineSolver>>,
+    online: Option<Box<dyn StepSolver>>,
     observer: StepObserver,
     usage: impl Fn(&P) -> Option<ActuatorUse>,
 ) -> SimResult {
@@ -230,11 +231,14 @@ fn run<P: Plant>(
         .with_soft_tilt_rate(cfg.soft_tilt_rate());
     let steps = cfg.max_steps.map_or(drive.len(), |m| m.min(drive.len()));
     let mut trace = Vec::with_capacity(steps);
-    let mut held = HeldPlan {
-        plan: vec![0.0; form.n_inputs()],
-        age: 0,
-    };
     let mut classical = (cfg.cueing == Cueing::Classical).then(|| classical_washout(cfg));
+    let mut mpc: Box<dyn StepSolver> = match online {
+        Some(solver) => solver,
+        None => Box::new(ClarabelReference::new(
+            form.clone(),
+            tuning.reference_solver.clone(),
+        )),
+    };
     let mut limited_steps = 0usize;
 
     for i in 0..steps {
@@ -259,17 +263,8 @@ fn run<P: Plant>(
                 classical_step(washout, [refs[0].f[i], refs[1].f[i]], &input.x0, repeats);
             limited_steps += limited as usize;
             step
-        } else if let Some(solver) = online.as_mut() {
-            online_step(solver.as_mut(), &form, &input, repeats, observer)
         } else {
-            reference_step(
-                &form,
-                &input,
-                &tuning.reference_solver,
-                repeats,
-                &mut held,
-                observer,
-            )
+            mpc_step(mpc.as_mut(), &form, &input, repeats, observer)
         };
         let t = drive.t0 + i as f64 * drive.dt;
         trace.push(step.row(t, [at(&refs[0], i), at(&refs[1], i)], out));
@@ -282,25 +277,6 @@ fn run<P: Plant>(
     SimResult { trace, summary }
 }
 
-/// The reference path's last solved plan and the samples since (its fallback).
-struct HeldPlan {
-    plan: Vec<f64>,
-    age: usize,
-}
-
-/// The least time of `repeats` runs of `f`, µs, and the first run's result.
-fn timed<R>(repeats: usize, mut f: impl FnMut() -> R) -> (R, f64) {
-    let started = Instant::now();
-    let first = f();
-    let mut best = started.elapsed().as_secs_f64() * 1e6;
-    for _ in 1..repeats {
-        let started = Instant::now();
-        let _ = f();
-        best = best.min(started.elapsed().as_secs_f64() * 1e6);
-    }
-    (first, best)
-}
-
 /// One step of the classical washout on the present cue `f_hat`; also whether the limiter
 /// changed its command. Repeats run on copies of the filter's state before the step.
 fn classical_step(
@@ -310,29 +286,28 @@ fn classical_step(
     repeats: usize,
 ) -> (StepOutcome, bool) {
     let before = (repeats > 1).then(|| washout.clone());
-    let (step, mut best) = timed(1, || washout.step(f_hat, x0));
+    let (step, mut best) = least_time(1, || washout.step(f_hat, x0));
     if let Some(before) = before {
         for _ in 1..repeats {
             // The copy is made outside the timed region.
             let mut again = before.clone();
-            best = best.min(timed(1, || again.step(f_hat, x0)).1);
+            best = best.min(least_time(1, || again.step(f_hat, x0)).1);
         }
     }
     let outcome = StepOutcome::classical(step.command, step.feasible, best);
     (outcome, step.limited)
 }
 
-/// One step of the generated solver (the runtime limits its own command and falls back by
-/// itself).
-fn online_step(
-    solver: &mut dyn OnlineSolver,
+/// One step of the MPC's solver; the observer sees the plan it returned.
+fn mpc_step(
+    solver: &mut dyn StepSolver,
     form: &Formulation,
     input: &StepInput,
     repeats: usize,
     observer: StepObserver,
 ) -> StepOutcome {
-    let step = solver.step_repeated(input, repeats);
-    let max_slack = planned_slack(form, input, solver.plan());
+    let step: SolverStep = solver.step_repeated(input, repeats);
+    let max_slack = solver.planned_slack(form, input);
     observer(
         form,
         input,
@@ -340,72 +315,15 @@ fn online_step(
         step.solve_time_us,
         step.iterations,
     );
-    StepOutcome::online(step, max_slack)
-}
-
-/// The tilt-rate slack `plan` uses under the soft bound (0 with the bound hard).
-pub fn planned_slack(form: &Formulation, input: &StepInput, plan: &[f64]) -> f64 {
-    if form.soft_tilt_rate {
-        tilt_rate_excess(form, input, plan)
-    } else {
-        0.0
-    }
-}
-
-/// One step of Clarabel; a step that does not solve applies the held plan shifted.
-fn reference_step(
-    form: &Formulation,
-    input: &StepInput,
-    settings: &mca_codegen::tuning::ReferenceSolver,
-    repeats: usize,
-    held: &mut HeldPlan,
-    observer: StepObserver,
-) -> StepOutcome {
-    let (sol, best) = timed(repeats, || {
-        reference_solver::solve_step(form, input, settings)
-    });
-    let command = if sol.status.is_solved() {
-        held.plan.clone_from(&sol.inputs);
-        held.age = 0;
-        form.first_move(&held.plan)
-    } else {
-        held.age += 1;
-        form.move_at(&held.plan, held.age)
-    };
-    observer(form, input, &sol.inputs, best, sol.iterations);
-    StepOutcome {
-        command,
-        status: sol.status,
-        iterations: sol.iterations,
-        max_slack: sol.max_slack,
-        solve_time_us: best,
-        stats: None,
-    }
+    StepOutcome::mpc(step, max_slack)
 }
 
 /// The classical washout of a run, limited to the hard limits of the run's tuning (the
 /// limiter reads the problem data's rows, which do not depend on the horizon: a horizon of
 /// 2 is built).
 pub fn classical_washout(cfg: &SimConfig) -> crate::classical::ClassicalWashout {
-    let form = Formulation::new(&cfg.tuning, Algorithm::FrequencySplitting, 2);
-    let limiter = crate::online::hand_built(&form);
+    let limiter = crate::solver::held_plan::limits_problem(&cfg.tuning);
     crate::classical::ClassicalWashout::new(&cfg.tuning, limiter, cfg.soft_tilt_rate())
-}
-
-/// The largest tilt-rate excess `max(0, |ω_k| − ω_th)` of a plan: the slack δ it uses.
-pub fn tilt_rate_excess(form: &Formulation, input: &StepInput, plan: &[f64]) -> f64 {
-    let limit = form.tuning.limits.omega();
-    let nu = mca_codegen::model::NU * form.n;
-    let mut worst: f64 = 0.0;
-    for (ax, x0) in input.x0.iter().enumerate() {
-        let Some(u) = plan.get(ax * nu..(ax + 1) * nu) else {
-            continue;
-        };
-        for x in mca_codegen::condense::simulate_axis(x0, u, form.tuning.dt) {
-            worst = worst.max(x[4].abs() - limit);
-        }
-    }
-    worst
 }
 
 fn at(r: &AxisReference, i: usize) -> (f64, f64, f64) {

@@ -1,8 +1,8 @@
 //! One step of the closed loop as it is recorded ([`TraceRow`]): what `trace.csv` holds and
 //! what the metrics and the perception models read.
 
-use crate::online::OnlineStep;
 use crate::plant::AxisOutput;
+use crate::solver::SolverStep;
 use mca_runtime::StepStatus;
 
 /// One step of the loop, as written to `trace.csv`.
@@ -47,15 +47,15 @@ pub struct StepOutcome {
 }
 
 impl StepOutcome {
-    /// A step of the generated solver whose plan used `max_slack` of tilt-rate slack.
-    pub fn online(step: OnlineStep, max_slack: f64) -> Self {
+    /// A step of an MPC solver whose plan used `max_slack` of tilt-rate slack.
+    pub fn mpc(step: SolverStep, max_slack: f64) -> Self {
         Self {
             command: step.command,
             status: step.status,
             iterations: step.iterations,
             max_slack,
             solve_time_us: step.solve_time_us,
-            stats: Some(step.stats),
+            stats: step.stats,
         }
     }
 

@@ -1,47 +1,16 @@
 //! The generated solver as the application drives it: one object per (algorithm, horizon),
-//! fed the same [`StepInput`] as the reference path.
+//! a [`StepSolver`] like the reference.
 //!
 //! The runtime solver is sized at compile time (`Solver<f64, N>`); this module hides N behind
 //! a trait object so the simulation loop can pick a horizon at run time.
 
+use super::{SolverStep, StepSolver};
 use mca_codegen::{kkt::KktSettings, ProblemData};
 use mca_codegen::{Formulation, StepInput};
 use mca_runtime::problem::{Problem, WithHorizon};
-use mca_runtime::solver::{References, Settings, Solver, StepStats};
+use mca_runtime::solver::{References, Settings, Solver};
 use mca_runtime::table::Table;
-use mca_runtime::StepStatus;
 use std::time::Instant;
-
-/// One step of the online solver, in the application's terms.
-#[derive(Clone, Debug, PartialEq)]
-pub struct OnlineStep {
-    /// The command per axis `[j, j_ang]`.
-    pub command: [[f64; 2]; 2],
-    /// Status.
-    pub status: StepStatus,
-    /// Plan solves (factorizations) plus ADMM iterations: the step's units of work.
-    pub iterations: u32,
-    /// What the step did.
-    pub stats: StepStats,
-    /// Time of the runtime's step alone (references copied in, plan copied out, both
-    /// outside), µs: the least over the repeats.
-    pub solve_time_us: f64,
-}
-
-/// A horizon-erased online solver.
-pub trait OnlineSolver: Send {
-    /// Solves one step.
-    fn step(&mut self, input: &StepInput) -> OnlineStep {
-        self.step_repeated(input, 1)
-    }
-    /// Solves one step `repeats` times from the same state (DESIGN.md's timing repeats):
-    /// the first solve's result is kept, the least time is the step's.
-    fn step_repeated(&mut self, input: &StepInput, repeats: usize) -> OnlineStep;
-    /// The last step's plan (inputs only) in the condensed variable order of [`Formulation`].
-    fn plan(&self) -> &[f64];
-    /// Forgets the warm start.
-    fn reset(&mut self);
-}
 
 /// The runtime solver of one horizon, with its reference buffer and plan buffer (both
 /// allocated once, so a step allocates nothing).
@@ -51,8 +20,8 @@ struct FixedHorizon<const N: usize> {
     plan: Vec<f64>,
 }
 
-impl<const N: usize> OnlineSolver for FixedHorizon<N> {
-    fn step_repeated(&mut self, input: &StepInput, repeats: usize) -> OnlineStep {
+impl<const N: usize> StepSolver for FixedHorizon<N> {
+    fn step_repeated(&mut self, input: &StepInput, repeats: usize) -> SolverStep {
         for ax in 0..2 {
             let p = &input.preview[ax];
             let pick = |v: &Vec<f64>, k: usize| v.get(k).or(v.last()).copied().unwrap_or(0.0);
@@ -83,11 +52,11 @@ impl<const N: usize> OnlineSolver for FixedHorizon<N> {
         ) {
             *slot = *v;
         }
-        OnlineStep {
+        SolverStep {
             command: out.command,
             status: out.status,
             iterations: out.stats.refine.solves + out.stats.admm_iterations,
-            stats: out.stats,
+            stats: Some(out.stats),
             solve_time_us: best,
         }
     }
@@ -110,7 +79,7 @@ pub fn boxed<const N: usize>(
     problem: Problem<'static, f64>,
     table: Option<Table<'static, f64>>,
     settings: Settings<f64>,
-) -> Option<Box<dyn OnlineSolver>> {
+) -> Option<Box<dyn StepSolver>> {
     let mut solver = Solver::<f64, N>::new(problem, settings).ok()?;
     if let Some(table) = table {
         solver = solver.with_table(table).ok()?;
@@ -128,7 +97,7 @@ pub fn generated(
     algorithm: &str,
     n: usize,
     settings: Settings<f64>,
-) -> Option<Box<dyn OnlineSolver>> {
+) -> Option<Box<dyn StepSolver>> {
     crate::generated::with_horizon(algorithm, n, Build(settings)).flatten()
 }
 
@@ -136,7 +105,7 @@ pub fn generated(
 struct Build(Settings<f64>);
 
 impl WithHorizon<f64> for Build {
-    type Output = Option<Box<dyn OnlineSolver>>;
+    type Output = Option<Box<dyn StepSolver>>;
     fn visit<const N: usize>(
         self,
         problem: Problem<'static, f64>,
@@ -152,7 +121,7 @@ pub fn for_problem(
     problem: Problem<'static, f64>,
     table: Option<Table<'static, f64>>,
     settings: Settings<f64>,
-) -> Option<Box<dyn OnlineSolver>> {
+) -> Option<Box<dyn StepSolver>> {
     macro_rules! horizons {
         ($($n:literal),*) => {
             match problem.n {

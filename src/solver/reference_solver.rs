@@ -1,6 +1,9 @@
 //! The reference path: every step's problem solved exactly by Clarabel, an interior-point
-//! solver for cone programs, with the displacement disc as a true second-order cone.
+//! solver for cone programs, with the displacement disc as a true second-order cone; and
+//! [`ClarabelReference`], the reference as a [`StepSolver`].
 
+use super::held_plan::HeldPlan;
+use super::{SolverStep, StepSolver};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use mca_codegen::tuning::ReferenceSolver as Settings;
@@ -176,5 +179,66 @@ pub fn solve_step(form: &Formulation, input: &StepInput, settings: &Settings) ->
         iterations,
         objective: sol.objective,
         max_slack: slack,
+    }
+}
+
+/// The Clarabel reference as a [`StepSolver`]: every step solved by [`solve_step`], its
+/// fallback the [`HeldPlan`]; with its last solution.
+pub struct ClarabelReference {
+    form: Formulation,
+    settings: Settings,
+    held: HeldPlan,
+    /// The last step's solution (its inputs), solved or not.
+    last: Vec<f64>,
+    /// The tilt-rate slack δ of the last solution, rad/s.
+    last_slack: f64,
+}
+
+impl ClarabelReference {
+    /// The reference for `form` with Clarabel's `settings`.
+    pub fn new(form: Formulation, settings: Settings) -> Self {
+        Self {
+            held: HeldPlan::new(&form),
+            last: vec![0.0; form.n_inputs()],
+            last_slack: 0.0,
+            form,
+            settings,
+        }
+    }
+}
+
+impl StepSolver for ClarabelReference {
+    fn step_repeated(&mut self, input: &StepInput, repeats: usize) -> SolverStep {
+        let (sol, best) =
+            super::timing::least_time(repeats, || solve_step(&self.form, input, &self.settings));
+        // A relaxed step solved with the tilt-rate bound soft: its command is limited so too.
+        let soft = self.form.soft_tilt_rate || sol.status == StepStatus::Relaxed;
+        let solved = sol.status.is_solved().then_some(sol.inputs.as_slice());
+        let (command, feasible) = self.held.command(&self.form, &input.x0, solved, soft);
+        self.last = sol.inputs;
+        self.last_slack = sol.max_slack;
+        SolverStep {
+            command,
+            status: if feasible {
+                sol.status
+            } else {
+                StepStatus::Infeasible
+            },
+            iterations: sol.iterations,
+            stats: None,
+            solve_time_us: best,
+        }
+    }
+
+    fn plan(&self) -> &[f64] {
+        &self.last
+    }
+
+    fn planned_slack(&self, _form: &Formulation, _input: &StepInput) -> f64 {
+        self.last_slack
+    }
+
+    fn reset(&mut self) {
+        self.held.forget();
     }
 }

@@ -37,10 +37,10 @@ use super::settings::{LiveSettings, Resample};
 use crate::classical::ClassicalWashout;
 use crate::filter::{FilterState, LowPass};
 use crate::hexapod::{Geometry, Hexapod, Pose};
-use crate::online::OnlineSolver;
 use crate::plant::{AxisOutput, ModelPlant, Plant};
 use crate::preview::RunningScale;
 use crate::simulate::{self, Cueing, NotAvailable, SimConfig, StepOutcome, TraceRow};
+use crate::solver::StepSolver;
 use mca_codegen::{Algorithm, AxisPreview, Formulation, StepInput};
 use mca_runtime::{Chain, ChainState, GRAVITY};
 use std::time::Instant;
@@ -92,8 +92,8 @@ enum Engine {
     /// The MPC's generated solver, and the frequency-splitting one that tracks the return
     /// to neutral when the algorithm is another.
     Mpc {
-        solver: Box<dyn OnlineSolver>,
-        returning: Option<Box<dyn OnlineSolver>>,
+        solver: Box<dyn StepSolver>,
+        returning: Option<Box<dyn StepSolver>>,
         /// Whether the last step was solved by `returning`.
         was_returning: bool,
     },
@@ -101,7 +101,7 @@ enum Engine {
     /// neutral (the filter's own washout on a zero cue takes tens of seconds).
     Classical {
         washout: Box<ClassicalWashout>,
-        returning: Box<dyn OnlineSolver>,
+        returning: Box<dyn StepSolver>,
         /// Whether the last step was solved by `returning`.
         was_returning: bool,
     },
@@ -475,10 +475,10 @@ impl LiveController {
 }
 
 /// One step of an MPC solver, with the tilt-rate slack it planned in soft mode.
-fn mpc_step(form: &Formulation, solver: &mut dyn OnlineSolver, input: &StepInput) -> StepOutcome {
+fn mpc_step(form: &Formulation, solver: &mut dyn StepSolver, input: &StepInput) -> StepOutcome {
     let step = solver.step(input);
-    let max_slack = simulate::planned_slack(form, input, solver.plan());
-    StepOutcome::online(step, max_slack)
+    let max_slack = solver.planned_slack(form, input);
+    StepOutcome::mpc(step, max_slack)
 }
 
 #[cfg(test)]

@@ -278,7 +278,7 @@ pub fn bench_sequence(
                 s.status.as_str(),
                 s.status.is_solved(),
             );
-            t.work.push(s.stats);
+            t.work.extend(s.stats);
             if let Some((qp, b)) = best {
                 let z = crate::export::full_solution(&form, input, solver.plan());
                 t.score(qp, &z, *b);
