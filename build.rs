@@ -46,7 +46,12 @@ fn main() {
     };
     let out = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR for build scripts");
     let out = Path::new(&out);
+    write_horizons(&tuning, out);
+    write_solvers(&tuning, out);
+}
 
+/// `horizons.rs`: the tuning's horizon list.
+fn write_horizons(tuning: &mca_codegen::Tuning, out: &Path) {
     let list = tuning
         .horizons
         .iter()
@@ -59,7 +64,11 @@ fn main() {
          pub const HORIZONS: &[usize] = &[{list}];\n"
     );
     write_if_changed(&out.join("horizons.rs"), code.as_bytes());
+}
 
+/// `solvers.rs`: every horizon's problem data and explicit table, the tables regenerated into
+/// `OUT_DIR` where `tables/` holds a stale or missing one.
+fn write_solvers(tuning: &mca_codegen::Tuning, out: &Path) {
     let tables_dir = Path::new("tables");
     if let Ok(entries) = std::fs::read_dir(tables_dir) {
         for entry in entries.flatten() {
@@ -73,7 +82,7 @@ fn main() {
     }
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let prepared = match table::prepare(
-        &tuning,
+        tuning,
         tables_dir,
         &regenerated,
         &TrainingSettings::default(),

@@ -9,7 +9,7 @@
 use crate::data::ProblemData;
 use crate::formulation::Algorithm;
 use crate::table::TableData;
-use mca_runtime::problem::{ChainId, Target, ROWS};
+use mca_runtime::problem::{ChainId, Problem, Target, ROWS};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 use std::str::FromStr;
@@ -112,18 +112,8 @@ fn floats(v: &[f64], what: &str) -> Result<Vec<TokenStream>, EmitError> {
     v.iter().map(|&x| float(x, what)).collect()
 }
 
-fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
-    let d = spec.data.problem();
-    let name = module_name(d.n, spec.algorithm);
-    let ident = format_ident!("{}", name);
-    let n = d.n;
-    let n_lit = Literal::usize_unsuffixed(n);
-    let alg = spec.algorithm.as_str();
-    let doc = format!(
-        " Horizon N = {n}, algorithm `{alg}`: {} ρ levels, {} factor values.",
-        d.rho_levels.len(),
-        d.factors.len()
-    );
+/// The `Problem { .. }` literal of `d`'s fixed part, its slices naming the module's statics.
+fn problem_literal(d: &Problem<'_, f64>) -> Result<TokenStream, EmitError> {
     let f = |x: f64, w: &str| float(x, w);
     let rows = d
         .rows
@@ -177,6 +167,39 @@ fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
         f(d.w_delta, "w_delta")?,
         f(d.sigma, "sigma")?,
     );
+    Ok(quote! {
+    Problem {
+                        n: N,
+                        dt: #dt,
+                        chain_a: [#(#ca),*],
+                        chain_b: [#(#cb),*],
+                        rows: [#(#rows),*],
+                        outputs: [#(#outputs),*],
+                        input_weight: [#(#iw),*],
+                        washout: WashoutSpec { k1: #k1, k2: #k2, k3: #k3, delta: #delta, s_0: #s_0, theta_0: #theta_0 },
+                        stage_scale: #stage_scale,
+                        w_delta: #w_delta,
+                        sigma: #sigma,
+                        rho_levels: &RHO_LEVELS,
+                        rho_scale: &RHO_SCALE,
+                        factors: &FACTORS,
+                    }
+        })
+}
+
+fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
+    let d = spec.data.problem();
+    let name = module_name(d.n, spec.algorithm);
+    let ident = format_ident!("{}", name);
+    let n = d.n;
+    let n_lit = Literal::usize_unsuffixed(n);
+    let alg = spec.algorithm.as_str();
+    let doc = format!(
+        " Horizon N = {n}, algorithm `{alg}`: {} ρ levels, {} factor values.",
+        d.rho_levels.len(),
+        d.factors.len()
+    );
+    let problem = problem_literal(&d)?;
     let levels = floats(d.rho_levels, "rho levels")?;
     let n_levels = Literal::usize_unsuffixed(levels.len());
     let scale = d
@@ -214,22 +237,7 @@ fn module(spec: &ModuleSpec) -> Result<TokenStream, EmitError> {
 
             /// The runtime's view of this problem (always `Some`: the data are the literals above).
             pub fn problem() -> Option<Problem<'static, #ty>> {
-                Some(Problem {
-                    n: N,
-                    dt: #dt,
-                    chain_a: [#(#ca),*],
-                    chain_b: [#(#cb),*],
-                    rows: [#(#rows),*],
-                    outputs: [#(#outputs),*],
-                    input_weight: [#(#iw),*],
-                    washout: WashoutSpec { k1: #k1, k2: #k2, k3: #k3, delta: #delta, s_0: #s_0, theta_0: #theta_0 },
-                    stage_scale: #stage_scale,
-                    w_delta: #w_delta,
-                    sigma: #sigma,
-                    rho_levels: &RHO_LEVELS,
-                    rho_scale: &RHO_SCALE,
-                    factors: &FACTORS,
-                })
+                Some(#problem)
             }
         }
     };

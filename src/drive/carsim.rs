@@ -57,7 +57,6 @@ pub fn parse(text: &str, path: &Path) -> Result<DriveSamples, DriveError> {
             })
     };
     let cols = [find("Time")?, find("Ax")?, find("Ay")?];
-    let labels = ["Time", "Ax", "Ay"];
     let mut factor = [1.0, STANDARD_GRAVITY, STANDARD_GRAVITY];
     let mut out = DriveSamples {
         t: vec![],
@@ -78,7 +77,7 @@ pub fn parse(text: &str, path: &Path) -> Result<DriveSamples, DriveError> {
                         path: path.into(),
                         line: line_no,
                         column: col + 1,
-                        name: labels[k].into(),
+                        name: LABELS[k].into(),
                         message: format!(
                             "unit `{unit}` not understood (time: s; accelerations: g, m/s2, ft/s2)"
                         ),
@@ -87,30 +86,7 @@ pub fn parse(text: &str, path: &Path) -> Result<DriveSamples, DriveError> {
                 continue;
             }
         }
-        let mut vals = [0.0; 3];
-        for (k, &col) in cols.iter().enumerate() {
-            let cell = |message: String| DriveError::Cell {
-                path: path.into(),
-                line: line_no,
-                column: col + 1,
-                name: labels[k].into(),
-                message,
-            };
-            let text = cells
-                .get(col)
-                .copied()
-                .ok_or_else(|| cell("missing value".into()))?;
-            let x: f64 = text
-                .parse()
-                .map_err(|_| cell(format!("`{text}` is not a number")))?;
-            if !x.is_finite() {
-                return Err(cell(format!("`{text}` is not a finite number")));
-            }
-            vals[k] = x * factor[k];
-            if let Some(message) = super::implausible(vals[k]).filter(|_| k > 0) {
-                return Err(cell(message));
-            }
-        }
+        let vals = row_values(&cells, &cols, &factor, path, line_no)?;
         if let Some(&prev) = out.t.last() {
             if vals[0] <= prev {
                 return Err(DriveError::Cell {
@@ -133,6 +109,45 @@ pub fn parse(text: &str, path: &Path) -> Result<DriveSamples, DriveError> {
         });
     }
     Ok(out)
+}
+
+/// The columns read: time, then the longitudinal and lateral accelerations.
+const LABELS: [&str; 3] = ["Time", "Ax", "Ay"];
+
+/// One data row's time (s) and accelerations (m/s²): the cells under `cols`, times their
+/// unit `factor`s; every value finite, the accelerations plausible.
+fn row_values(
+    cells: &[&str],
+    cols: &[usize; 3],
+    factor: &[f64; 3],
+    path: &Path,
+    line_no: u64,
+) -> Result<[f64; 3], DriveError> {
+    let mut vals = [0.0; 3];
+    for (k, &col) in cols.iter().enumerate() {
+        let cell = |message: String| DriveError::Cell {
+            path: path.into(),
+            line: line_no,
+            column: col + 1,
+            name: LABELS[k].into(),
+            message,
+        };
+        let text = cells
+            .get(col)
+            .copied()
+            .ok_or_else(|| cell("missing value".into()))?;
+        let x: f64 = text
+            .parse()
+            .map_err(|_| cell(format!("`{text}` is not a number")))?;
+        if !x.is_finite() {
+            return Err(cell(format!("`{text}` is not a finite number")));
+        }
+        vals[k] = x * factor[k];
+        if let Some(message) = super::implausible(vals[k]).filter(|_| k > 0) {
+            return Err(cell(message));
+        }
+    }
+    Ok(vals)
 }
 
 /// The separator of a line: comma or tab if present, else runs of spaces.

@@ -142,29 +142,7 @@ pub fn serve(
     let (tx, rx) = mpsc::channel::<Arrival>();
     let invalid = Arc::new(AtomicU64::new(0));
     let done = Arc::new(AtomicBool::new(false));
-    let format = ends.format;
-    let receiver = {
-        let (invalid, done) = (invalid.clone(), done.clone());
-        std::thread::spawn(move || {
-            let mut buf = [0u8; 2048];
-            while !done.load(Ordering::Relaxed) {
-                let Ok((len, _)) = input.recv_from(&mut buf) else {
-                    continue;
-                };
-                let at = since(Instant::now());
-                match format.decode(&buf[..len]) {
-                    Ok(sample) => {
-                        if tx.send(Arrival { at, sample }).is_err() {
-                            break;
-                        }
-                    }
-                    Err(_) => {
-                        invalid.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-            }
-        })
-    };
+    let receiver = spawn_receiver(input, ends.format, start, tx, invalid.clone(), done.clone());
 
     let dt = controller.dt();
     let deadline = Duration::from_secs_f64(controller.deadline_us() * 1e-6);
@@ -214,6 +192,38 @@ pub fn serve(
         counts: controller.counts(),
         timing,
         listened,
+    })
+}
+
+/// The receiving thread: decodes every datagram on `input` and sends it on `tx` stamped with
+/// its arrival time (s since `start`), counts the ones that do not decode in `invalid`, and
+/// ends once `done` is set (it wakes up at the socket's read timeout to see).
+fn spawn_receiver(
+    input: UdpSocket,
+    format: InputFormat,
+    start: Instant,
+    tx: mpsc::Sender<Arrival>,
+    invalid: Arc<AtomicU64>,
+    done: Arc<AtomicBool>,
+) -> std::thread::JoinHandle<()> {
+    std::thread::spawn(move || {
+        let mut buf = [0u8; 2048];
+        while !done.load(Ordering::Relaxed) {
+            let Ok((len, _)) = input.recv_from(&mut buf) else {
+                continue;
+            };
+            let at = Instant::now().duration_since(start).as_secs_f64();
+            match format.decode(&buf[..len]) {
+                Ok(sample) => {
+                    if tx.send(Arrival { at, sample }).is_err() {
+                        break;
+                    }
+                }
+                Err(_) => {
+                    invalid.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+        }
     })
 }
 

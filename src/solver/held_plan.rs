@@ -82,7 +82,9 @@ mod tests {
         let form = form();
         let mut held = HeldPlan::new(&form);
         // Small jerks from rest stay far inside every limit, so the limiter leaves them.
-        let plan: Vec<f64> = (0..form.n_inputs()).map(|i| 1e-3 * (i as f64 + 1.0)).collect();
+        let plan: Vec<f64> = (0..form.n_inputs())
+            .map(|i| 1e-3 * (i as f64 + 1.0))
+            .collect();
         let rest = [[0.0; 6]; 2];
         let (first, ok) = held.command(&form, &rest, Some(&plan), false);
         assert!(ok);

@@ -32,12 +32,12 @@ use crate::plant::{ModelPlant, Plant};
 use crate::reference_solver;
 use crate::scenario::Drive;
 use crate::simulate::{self, SimConfig, SolverKind};
+use crate::solver::timing::least_time;
 use crate::split;
 use mca_codegen::qp::ConeQp;
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
 use mca_runtime::solver::{Mode, Settings};
 use std::collections::BTreeMap;
-use std::time::Instant;
 
 #[cfg(feature = "osqp")]
 pub mod osqp;
@@ -241,14 +241,29 @@ pub fn bench_sequence(
             })
         })
         .collect();
-    let mut out = Vec::new();
+    let mut out = generated_stats(&form, inputs, &best, repeats);
+    out.push(clarabel_stats(tuning, &form, inputs, &best, repeats));
 
-    // The generated solver in its three modes.
+    // OSQP on the sparse QP (disc as 16-gon), set up once, updated and warm-started per step
+    // (with the `osqp` feature: its C sources need a C compiler and CMake).
+    #[cfg(feature = "osqp")]
+    out.push(osqp_stats(&form, inputs, &best, repeats));
+    out
+}
+
+/// The generated solver's rows of the comparison, in its three modes.
+fn generated_stats(
+    form: &Formulation,
+    inputs: &[StepInput],
+    best: &[Option<(ConeQp, f64)>],
+    repeats: usize,
+) -> Vec<SolverStats> {
+    let mut out = Vec::new();
     let cfg = SimConfig {
-        tuning: tuning.clone(),
+        tuning: form.tuning.clone(),
         solver: SolverKind::Generated,
-        soft_tilt_rate: Some(soft),
-        ..SimConfig::reference(algorithm, n)
+        soft_tilt_rate: Some(form.soft_tilt_rate),
+        ..SimConfig::reference(form.algorithm, form.n)
     };
     let hybrid = simulate::online_settings(&cfg);
     let admm_refined = Settings {
@@ -270,7 +285,7 @@ pub fn bench_sequence(
             continue;
         };
         let mut t = Tally::default();
-        for (input, best) in inputs.iter().zip(&best) {
+        for (input, best) in inputs.iter().zip(best) {
             let s = solver.step_repeated(input, repeats);
             t.add(
                 s.solve_time_us,
@@ -280,26 +295,31 @@ pub fn bench_sequence(
             );
             t.work.extend(s.stats);
             if let Some((qp, b)) = best {
-                let z = crate::export::full_solution(&form, input, solver.plan());
+                let z = crate::export::full_solution(form, input, solver.plan());
                 t.score(qp, &z, *b);
             }
         }
         out.push(t.finish(name));
     }
+    out
+}
 
-    // Clarabel: the sparse SOCP, cold, as on the reference path (its objective there is
-    // scored like everyone's, against the condensed optimum).
+/// Clarabel's row of the comparison: the sparse SOCP, cold, as on the reference path (its
+/// objective there is scored like everyone's, against the condensed optimum).
+fn clarabel_stats(
+    tuning: &Tuning,
+    form: &Formulation,
+    inputs: &[StepInput],
+    best: &[Option<(ConeQp, f64)>],
+    repeats: usize,
+) -> SolverStats {
+    let n = form.n;
     let mut t = Tally::default();
-    for (input, best) in inputs.iter().zip(&best) {
+    for (input, best) in inputs.iter().zip(best) {
         let qp = form.sparse(input);
-        let started = Instant::now();
-        let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
-        let mut time = started.elapsed().as_secs_f64() * 1e6;
-        for _ in 1..repeats {
-            let started = Instant::now();
-            let _ = reference_solver::solve_qp(&qp, &tuning.reference_solver);
-            time = time.min(started.elapsed().as_secs_f64() * 1e6);
-        }
+        let (r, time) = least_time(repeats, || {
+            reference_solver::solve_qp(&qp, &tuning.reference_solver)
+        });
         t.add(
             time,
             r.iterations as f64,
@@ -315,13 +335,7 @@ pub fn bench_sequence(
             t.score(cqp, &z, *b);
         }
     }
-    out.push(t.finish("clarabel"));
-
-    // OSQP on the sparse QP (disc as 16-gon), set up once, updated and warm-started per step
-    // (with the `osqp` feature: its C sources need a C compiler and CMake).
-    #[cfg(feature = "osqp")]
-    out.push(osqp_stats(&form, inputs, &best, repeats));
-    out
+    t.finish("clarabel")
 }
 
 /// OSQP's row of the comparison.
