@@ -17,13 +17,9 @@ fn env_num<V: std::str::FromStr>(key: &str) -> Option<V> {
     std::env::var(key).ok().and_then(|v| v.parse().ok())
 }
 
-fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
-    let tuning = Tuning::default();
-    let drive = scenario::load(name, tuning.dt).unwrap();
-    let scale: f64 = env_num("SCALE").unwrap_or(drive.default_scale);
-    let refs = split::references(&drive, scale, &tuning.filter);
-    let form = Formulation::new(&tuning, alg, N).with_soft_tilt_rate(soft);
-    let problem = mca::online::hand_built(&form).unwrap();
+/// The probe's settings: the defaults, with the tolerances, budget and mode from the
+/// environment (TOL_P, TOL_D, TOL_S, BUDGET, MODE=admm|admm_only).
+fn probe_settings(soft: bool) -> Settings<f64> {
     let mut settings = Settings {
         soft_tilt_rate: soft,
         ..Settings::default()
@@ -40,14 +36,6 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
     if let Some(v) = env_num("BUDGET") {
         settings.work_budget = v;
     }
-    let show: u32 = env_num("SHOW").unwrap_or(u32::MAX);
-    let repeat: u32 = env_num("REPEAT").unwrap_or(1);
-    let mut csv = std::env::var("CSV").ok().map(|p| {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(p).unwrap());
-        use std::io::Write;
-        writeln!(f, "step,us,work,solves,joint_solves,axis_stages,axis_rows,joint_stages,joint_rows,admm_iterations,path,resolves").unwrap();
-        f
-    });
     if std::env::var("MODE").is_ok_and(|m| m == "admm") {
         settings.mode = mca_runtime::Mode::Admm;
     }
@@ -55,21 +43,175 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         settings.mode = mca_runtime::Mode::Admm;
         settings.refine_admm = false;
     }
+    settings
+}
+
+/// The per-step CSV's row of step `i` (its header is [`CSV_HEADER`]).
+fn csv_row(csv: &mut impl std::io::Write, i: usize, us: f64, stats: &mca_runtime::StepStats) {
+    let c = stats.refine;
+    writeln!(
+        csv,
+        "{i},{us:.2},{},{},{},{},{},{},{},{},{:?},{}",
+        stats.work,
+        c.solves,
+        c.joint_solves,
+        c.factored.axis_stages,
+        c.factored.axis_rows,
+        c.factored.joint_stages,
+        c.factored.joint_rows,
+        stats.admm_iterations,
+        stats.path,
+        c.resolves
+    )
+    .unwrap();
+}
+
+/// The per-step CSV's header.
+const CSV_HEADER: &str = "step,us,work,solves,joint_solves,axis_stages,axis_rows,joint_stages,joint_rows,admm_iterations,path,resolves";
+
+/// Prints the rounds of the step that just ran.
+fn print_rounds<const N: usize>(
+    i: usize,
+    step: &mca_runtime::StepOutput<f64>,
+    solver: &Solver<f64, N>,
+) {
+    println!("step {i}: {:?} {:?}", step.status, step.stats);
+    for r in solver.rounds() {
+        println!(
+            "   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}",
+            if r.dual { "D" } else { "P" },
+            r.held,
+            r.disc,
+            r.failed,
+            r.kkt.primal,
+            r.kkt.dual,
+            r.kkt.stationarity,
+            r.kkt.off_circle
+        );
+    }
+}
+
+/// What the probe counts over a run.
+#[derive(Default)]
+struct Tally {
+    solves: Vec<u32>,
+    hits: usize,
+    fails: usize,
+    worst_gap: f64,
+    worst_viol: f64,
+    times: Vec<f64>,
+    /// (µs, step, work units, status and path): the slowest steps and their price per unit.
+    slowest: Vec<(f64, usize, u32, String)>,
+    joint: usize,
+    certificates: usize,
+    certified: usize,
+    admm_iters: usize,
+    work: Vec<u32>,
+    last_disc: [usize; 10],
+    disc_count: std::collections::BTreeMap<usize, usize>,
+    paths: std::collections::BTreeMap<String, usize>,
+}
+
+impl Tally {
+    fn record<const N: usize>(
+        &mut self,
+        i: usize,
+        us: f64,
+        step: &mca_runtime::StepOutput<f64>,
+        solver: &Solver<f64, N>,
+    ) {
+        self.times.push(us);
+        self.slowest.push((
+            us,
+            i,
+            step.stats.work,
+            format!("{:?} {:?}", step.status, step.stats),
+        ));
+        self.solves.push(step.stats.refine.solves);
+        self.work.push(step.stats.work);
+        self.admm_iters += step.stats.admm_iterations as usize;
+        let ws = solver.working_set();
+        let held = ws.disc.iter().filter(|d| **d).count();
+        *self.disc_count.entry(held).or_insert(0usize) += 1;
+        if let Some(last) = (0..N).rev().find(|&k| ws.disc[k]) {
+            self.last_disc[last * 10 / N] += 1;
+        }
+        *self
+            .paths
+            .entry(format!("{:?}", step.stats.path))
+            .or_insert(0usize) += 1;
+        self.joint += step.stats.refine.joint_solves as usize;
+        self.certificates += step.stats.refine.certificates as usize;
+        self.certified += step.stats.refine.certified as usize;
+        self.hits += step.stats.shifted_hit as usize;
+    }
+
+    fn print(mut self, title: &str) {
+        self.slowest.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (us, i, w, what) in self.slowest.iter().take(5) {
+            println!(
+                "slow step {i}: {us:.0} us, {w} units ({:.2} units/us), {what}",
+                *w as f64 / us
+            );
+        }
+        let work = &mut self.work;
+        work.sort();
+        println!(
+            "work units: total {} median {} p99 {} max {}",
+            work.iter().map(|&w| w as u64).sum::<u64>(),
+            work[work.len() / 2],
+            work[(work.len() - 1) * 99 / 100],
+            work[work.len() - 1]
+        );
+        println!("disc stages held at the optimum: {:?}", self.disc_count);
+        println!(
+            "paths {:?}; admm iterations {}; last held disc stage by tenth of the horizon {:?}",
+            self.paths, self.admm_iters, self.last_disc
+        );
+        self.solves.sort();
+        self.times.sort_by(f64::total_cmp);
+        let q = |v: &Vec<u32>, p: f64| v[((v.len() - 1) as f64 * p) as usize];
+        let qt = |p: f64| self.times[((self.times.len() - 1) as f64 * p) as usize];
+        println!(
+            "{title}: steps {} shifted hits {} fails {}; solves median {} p99 {} max {}; joint {}; certificates {} certified {}; time median {:.1} p99 {:.1} max {:.1} us; worst gap {:.2e} viol {:.2e}",
+            self.times.len(),
+            self.hits,
+            self.fails,
+            q(&self.solves, 0.5),
+            q(&self.solves, 0.99),
+            q(&self.solves, 1.0),
+            self.joint,
+            self.certificates,
+            self.certified,
+            qt(0.5),
+            qt(0.99),
+            qt(1.0),
+            self.worst_gap,
+            self.worst_viol
+        );
+    }
+}
+
+fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
+    let tuning = Tuning::default();
+    let drive = scenario::load(name, tuning.dt).unwrap();
+    let scale: f64 = env_num("SCALE").unwrap_or(drive.default_scale);
+    let refs = split::references(&drive, scale, &tuning.filter);
+    let form = Formulation::new(&tuning, alg, N).with_soft_tilt_rate(soft);
+    let problem = mca::online::hand_built(&form).unwrap();
+    let settings = probe_settings(soft);
+    let show: u32 = env_num("SHOW").unwrap_or(u32::MAX);
+    let repeat: u32 = env_num("REPEAT").unwrap_or(1);
+    let mut csv = std::env::var("CSV").ok().map(|p| {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(p).unwrap());
+        use std::io::Write;
+        writeln!(f, "{CSV_HEADER}").unwrap();
+        f
+    });
     let mut solver = Box::new(Solver::<f64, N>::new(problem, settings).unwrap());
     let mut r = Box::new(References::<f64, N>::default());
     let mut plant = ModelPlant::new(tuning.dt);
-    let (mut solves, mut hits, mut fails, mut worst_gap, mut worst_viol) =
-        (vec![], 0usize, 0usize, 0f64, 0f64);
-    let mut times = vec![];
-    // (µs, step, work units, status and path): the slowest steps and their price per unit.
-    let mut slowest: Vec<(f64, usize, u32, String)> = vec![];
-    let mut joint = 0usize;
-    let (mut certificates, mut certified) = (0usize, 0usize);
-    let mut admm_iters = 0usize;
-    let mut work = vec![];
-    let mut last_disc = [0usize; 10];
-    let mut disc_count = std::collections::BTreeMap::new();
-    let mut paths = std::collections::BTreeMap::new();
+    let mut tally = Tally::default();
     for i in 0..drive.len() {
         let out = plant.output();
         let input = StepInput {
@@ -93,63 +235,19 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
         }
         let t = std::time::Instant::now();
         let step = solver.step(&input.x0, &r);
-        times.push(least.min(t.elapsed().as_secs_f64() * 1e6));
+        let us = least.min(t.elapsed().as_secs_f64() * 1e6);
         if let Some(csv) = csv.as_mut() {
-            use std::io::Write;
-            let c = step.stats.refine;
-            writeln!(
-                csv,
-                "{i},{:.2},{},{},{},{},{},{},{},{},{:?},{}",
-                times.last().unwrap(),
-                step.stats.work,
-                c.solves,
-                c.joint_solves,
-                c.factored.axis_stages,
-                c.factored.axis_rows,
-                c.factored.joint_stages,
-                c.factored.joint_rows,
-                step.stats.admm_iterations,
-                step.stats.path,
-                c.resolves
-            )
-            .unwrap();
+            csv_row(csv, i, us, &step.stats);
         }
-        slowest.push((
-            *times.last().unwrap(),
-            i,
-            step.stats.work,
-            format!("{:?} {:?}", step.status, step.stats),
-        ));
-        solves.push(step.stats.refine.solves);
-        work.push(step.stats.work);
-        admm_iters += step.stats.admm_iterations as usize;
-        let ws = solver.working_set();
-        let held = ws.disc.iter().filter(|d| **d).count();
-        *disc_count.entry(held).or_insert(0usize) += 1;
-        if let Some(last) = (0..N).rev().find(|&k| ws.disc[k]) {
-            last_disc[last * 10 / N] += 1;
-        }
-        *paths
-            .entry(format!("{:?}", step.stats.path))
-            .or_insert(0usize) += 1;
-        joint += step.stats.refine.joint_solves as usize;
-        certificates += step.stats.refine.certificates as usize;
-        certified += step.stats.refine.certified as usize;
-        hits += step.stats.shifted_hit as usize;
+        tally.record(i, us, &step, &solver);
         if !step.status.is_solved() || step.stats.refine.solves >= show {
-            fails += !step.status.is_solved() as usize;
-            if fails < 10 && (step.stats.refine.solves < show || i % 7 == 0) {
-                println!("step {i}: {:?} {:?}", step.status, step.stats);
-                for r in solver.rounds() {
-                    println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
-                }
+            tally.fails += !step.status.is_solved() as usize;
+            if tally.fails < 10 && (step.stats.refine.solves < show || i % 7 == 0) {
+                print_rounds(i, &step, &solver);
             }
         }
         if std::env::var("SHOW_AT").is_ok_and(|v| v.parse() == Ok(i)) {
-            println!("step {i}: {:?} {:?}", step.status, step.stats);
-            for r in solver.rounds() {
-                println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
-            }
+            print_rounds(i, &step, &solver);
         }
         if every > 0 && i % every == 0 && step.status.is_solved() {
             let plan: Vec<f64> = solver
@@ -164,46 +262,15 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
             // The measure: relative beyond Clarabel's 1e-9 absolute.
             let gap = ((obj - rs.objective).abs() - 1e-9).max(0.0) / rs.objective.abs().max(1e-12);
             let viol = qp.max_violation(&z);
-            worst_gap = worst_gap.max(gap.abs());
-            worst_viol = worst_viol.max(viol);
+            tally.worst_gap = tally.worst_gap.max(gap.abs());
+            tally.worst_viol = tally.worst_viol.max(viol);
             if gap > 1e-6 || viol > 1e-7 {
                 println!("step {i}: gap {gap:.2e} viol {viol:.2e} ref {:?} obj {obj:.6e} ref {:.6e} path {:?}", rs.status, rs.objective, step.stats.path);
             }
         }
         plant.step(step.command);
     }
-    slowest.sort_by(|a, b| b.0.total_cmp(&a.0));
-    for (us, i, w, what) in slowest.iter().take(5) {
-        println!(
-            "slow step {i}: {us:.0} us, {w} units ({:.2} units/us), {what}",
-            *w as f64 / us
-        );
-    }
-    work.sort();
-    println!(
-        "work units: total {} median {} p99 {} max {}",
-        work.iter().map(|&w| w as u64).sum::<u64>(),
-        work[work.len() / 2],
-        work[(work.len() - 1) * 99 / 100],
-        work[work.len() - 1]
-    );
-    println!("disc stages held at the optimum: {disc_count:?}");
-    println!("paths {paths:?}; admm iterations {admm_iters}; last held disc stage by tenth of the horizon {last_disc:?}");
-    solves.sort();
-    times.sort_by(f64::total_cmp);
-    let q = |v: &Vec<u32>, p: f64| v[((v.len() - 1) as f64 * p) as usize];
-    let qt = |p: f64| times[((times.len() - 1) as f64 * p) as usize];
-    println!(
-        "{name} N={N} {} soft={soft}: steps {} shifted hits {hits} fails {fails}; solves median {} p99 {} max {}; joint {joint}; certificates {certificates} certified {certified}; time median {:.1} p99 {:.1} max {:.1} us; worst gap {worst_gap:.2e} viol {worst_viol:.2e}",
-        alg.as_str(),
-        drive.len(),
-        q(&solves, 0.5),
-        q(&solves, 0.99),
-        q(&solves, 1.0),
-        qt(0.5),
-        qt(0.99),
-        qt(1.0)
-    );
+    tally.print(&format!("{name} N={N} {} soft={soft}", alg.as_str()));
 }
 
 /// The f32 solver on the same loop (plant in f64): paths, solves, RMSE.

@@ -103,6 +103,36 @@ fn recommend_scale_prints_the_papers_factors() {
     );
 }
 
+/// The QP `½zᵀPz + qᵀz` subject to `l ≤ Az ≤ u` in the solver-neutral form.
+fn box_qp(p: &[Vec<f64>], q: &[f64], a: &[Vec<f64>], l: &[f64], u: &[f64]) -> mca_codegen::ConeQp {
+    let n = q.len();
+    mca_codegen::ConeQp {
+        n,
+        p_upper: (0..n)
+            .flat_map(|i| (i..n).map(move |j| (i, j)))
+            .map(|(i, j)| (i, j, p[i][j]))
+            .filter(|e| e.2 != 0.0)
+            .collect(),
+        q: q.to_vec(),
+        boxes: a
+            .iter()
+            .zip(l)
+            .zip(u)
+            .map(|((row, &lo), &hi)| mca_codegen::qp::BoxRow {
+                row: row
+                    .iter()
+                    .enumerate()
+                    .filter(|e| *e.1 != 0.0)
+                    .map(|(j, c)| (j, *c))
+                    .collect(),
+                lo,
+                hi,
+            })
+            .collect(),
+        ..Default::default()
+    }
+}
+
 #[test]
 fn export_qp_writes_qps_whose_solution_an_outside_solver_confirms() {
     let dir = tempfile::tempdir().unwrap();
@@ -172,31 +202,7 @@ fn export_qp_writes_qps_whose_solution_an_outside_solver_confirms() {
         };
         assert!((obj(&x) - v["objective"].as_f64().unwrap()).abs() < 1e-9);
         // Clarabel on the exported QP finds nothing better.
-        let qp = mca_codegen::ConeQp {
-            n,
-            p_upper: (0..n)
-                .flat_map(|i| (i..n).map(move |j| (i, j)))
-                .map(|(i, j)| (i, j, p[i][j]))
-                .filter(|e| e.2 != 0.0)
-                .collect(),
-            q: q.clone(),
-            boxes: a
-                .iter()
-                .zip(&l)
-                .zip(&u)
-                .map(|((row, &lo), &hi)| mca_codegen::qp::BoxRow {
-                    row: row
-                        .iter()
-                        .enumerate()
-                        .filter(|e| *e.1 != 0.0)
-                        .map(|(j, c)| (j, *c))
-                        .collect(),
-                    lo,
-                    hi,
-                })
-                .collect(),
-            ..Default::default()
-        };
+        let qp = box_qp(&p, &q, &a, &l, &u);
         let r = mca::reference_solver::solve_qp(&qp, &Default::default());
         assert!(r.status.is_solved());
         let scale = r.objective.abs().max(1e-6);

@@ -115,11 +115,11 @@ fn rmse(run: &[([f64; 4], f64)]) -> f64 {
     (run.iter().map(|r| r.1).sum::<f64>() / (2.0 * run.len() as f64)).sqrt()
 }
 
-#[test]
-fn firmware_on_qemu_matches_the_host_f32_run() {
+/// Builds the firmware at N = 25 and 40 and runs it on QEMU (`scripts/firmware.sh`): its
+/// output.
+fn run_firmware(root: &std::path::Path) -> String {
     // The solver source is written here, by the generator this test already links, so the
     // firmware's build does not compile the generator again for its build script.
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let out = root.join("target/firmware");
     std::fs::create_dir_all(out.join("tables")).unwrap();
     let source = mca_codegen::device::source(
@@ -137,8 +137,14 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
         .status()
         .expect("bash runs scripts/firmware.sh");
     assert!(status.success(), "scripts/firmware.sh failed");
+    std::fs::read_to_string(out.join("output.txt")).unwrap()
+}
+
+#[test]
+fn firmware_on_qemu_matches_the_host_f32_run() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = run_firmware(root);
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/target/firmware");
-    let text = std::fs::read_to_string(format!("{dir}/output.txt")).unwrap();
     let (lines, per_tick, sizes) = parse(&text);
     assert!(
         (per_tick - 40.0).abs() < 1.0,

@@ -30,7 +30,15 @@ fn quick_study_writes_the_report_with_every_figure_and_table() {
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("Quick mode"));
 
-    // Every figure the report names exists, is a PNG of real size, and has its numbers beside.
+    check_figures(&report, &out);
+    check_tables(&report, &out);
+    check_horizon_table(&report, &out);
+    check_rmse_and_classical_tables(&report, &out);
+    check_runs_within_limits(&out);
+}
+
+/// Every figure the report names exists, is a PNG of real size, and has its numbers beside.
+fn check_figures(report: &str, out: &Path) {
     let figures: Vec<&str> = report
         .lines()
         .filter_map(|l| l.strip_prefix("![")?.split_once("](")?.1.strip_suffix(')'))
@@ -43,8 +51,10 @@ fn quick_study_writes_the_report_with_every_figure_and_table() {
         let data = csv_rows(&out.join(f).with_extension("csv"));
         assert!(data.len() > 10, "{f}");
     }
+}
 
-    // Every table is in the report and on disk.
+/// Every table is in the report and on disk.
+fn check_tables(report: &str, out: &Path) {
     for t in [
         "rmse",
         "perceived",
@@ -61,8 +71,10 @@ fn quick_study_writes_the_report_with_every_figure_and_table() {
             "{t}"
         );
     }
+}
 
-    // The horizon table is the runs' own numbers; the paper's sit beside them, labelled.
+/// The horizon table is the runs' own numbers; the paper's sit beside them, labelled.
+fn check_horizon_table(report: &str, out: &Path) {
     let rows = csv_rows(&out.join("tables/horizon.csv"));
     assert_eq!(rows.len(), 7);
     for row in &rows {
@@ -81,7 +93,11 @@ fn quick_study_writes_the_report_with_every_figure_and_table() {
     }
     assert!(report.contains("b total (paper)") && report.contains("fs time s (paper)"));
     assert!(report.contains("| 40 |") && report.contains("| 48 |"));
+}
 
+/// The RMSE table against the runs of the paper group; the classical table against its runs
+/// and the paper group's.
+fn check_rmse_and_classical_tables(report: &str, out: &Path) {
     // The RMSE table against the runs of the paper group.
     let rmse = csv_rows(&out.join("tables/rmse.csv"));
     let step_fs = summary(&out.join("runs/paper/step_fs"));
@@ -120,7 +136,10 @@ fn quick_study_writes_the_report_with_every_figure_and_table() {
             "{d}"
         );
     }
-    // Every run is within the platform's limits.
+}
+
+/// Every run is within the platform's limits.
+fn check_runs_within_limits(out: &Path) {
     let all: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summaries.json")).unwrap()).unwrap();
     let all = all.as_array().unwrap();

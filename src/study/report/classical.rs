@@ -124,24 +124,7 @@ pub fn section(
         tuning.limits.omega_deg_s,
         c.track_omega
     );
-    let mut rows = vec![[
-        "scenario",
-        "plant",
-        "algorithm",
-        "RMSE f total",
-        "perceived RMSE f total",
-        "false rotation s",
-        "wrong-sign f s",
-        "max |s| m",
-        "braking disc margin m",
-        "max |θ| °",
-        "max |ω| °/s",
-        "cost per step median / max µs",
-        "hard-limit violations",
-        "tilt-rate exceedance steps",
-    ]
-    .map(String::from)
-    .to_vec()];
+    let mut rows = vec![HEADER.map(String::from).to_vec()];
     let mut ratios = Vec::new();
     for d in drives {
         for (plant, mpc_group) in [("model", "paper"), ("emulator", "emulator")] {
@@ -158,23 +141,7 @@ pub fn section(
                 runs.push(("classical", r));
             }
             for (name, r) in &runs {
-                let (s, p) = (&r.summary, &r.summary.perceived);
-                rows.push(vec![
-                    d.name.clone(),
-                    plant.to_string(),
-                    name.to_string(),
-                    f4(s.rmse_total),
-                    f4(p.rmse_f_total),
-                    format!("{:.2}", p.false_rotation_s[0] + p.false_rotation_s[1]),
-                    format!("{:.2}", p.wrong_sign_s[0] + p.wrong_sign_s[1]),
-                    format!("{:.3}", s.max_abs_s),
-                    format!("{:.4}", s.margins.s_brk_radius),
-                    format!("{:.2}", s.max_abs_theta_deg),
-                    format!("{:.2}", s.max_abs_omega_deg_s),
-                    format!("{:.1} / {:.1}", s.solve_time_median_us, s.solve_time_max_us),
-                    s.constraint_violations.to_string(),
-                    s.tilt_rate_exceedance_steps.to_string(),
-                ]);
+                rows.push(row(&d.name, plant, name, r));
             }
             let by = |n: &str| runs.iter().find(|(m, _)| *m == n).map(|(_, r)| *r);
             if plant == "model" {
@@ -199,6 +166,45 @@ pub fn section(
     md.push('\n');
     let _ = writeln!(md, "{}", findings(&ratios));
     Ok(())
+}
+
+/// The columns of `tables/classical.csv`.
+const HEADER: [&str; 14] = [
+    "scenario",
+    "plant",
+    "algorithm",
+    "RMSE f total",
+    "perceived RMSE f total",
+    "false rotation s",
+    "wrong-sign f s",
+    "max |s| m",
+    "braking disc margin m",
+    "max |θ| °",
+    "max |ω| °/s",
+    "cost per step median / max µs",
+    "hard-limit violations",
+    "tilt-rate exceedance steps",
+];
+
+/// One run's row of `tables/classical.csv`.
+fn row(scenario: &str, plant: &str, algorithm: &str, r: &SimResult) -> Vec<String> {
+    let (s, p) = (&r.summary, &r.summary.perceived);
+    vec![
+        scenario.to_string(),
+        plant.to_string(),
+        algorithm.to_string(),
+        f4(s.rmse_total),
+        f4(p.rmse_f_total),
+        format!("{:.2}", p.false_rotation_s[0] + p.false_rotation_s[1]),
+        format!("{:.2}", p.wrong_sign_s[0] + p.wrong_sign_s[1]),
+        format!("{:.3}", s.max_abs_s),
+        format!("{:.4}", s.margins.s_brk_radius),
+        format!("{:.2}", s.max_abs_theta_deg),
+        format!("{:.2}", s.max_abs_omega_deg_s),
+        format!("{:.1} / {:.1}", s.solve_time_median_us, s.solve_time_max_us),
+        s.constraint_violations.to_string(),
+        s.tilt_rate_exceedance_steps.to_string(),
+    ]
 }
 
 fn figure(

@@ -85,6 +85,14 @@ pub(super) fn horizon_section(
     write_csv(&out.join("tables/horizon.csv"), &rows)?;
     md.push_str(&markdown(&rows));
     md.push('\n');
+    figures.push(horizon_figure(out, pts)?);
+    let _ = writeln!(md, "![horizon study](figures/horizon.png)\n");
+    Ok(())
+}
+
+/// `figures/horizon.png` from the study's points per N: RMSE and computation time of the
+/// benchmark and of frequency splitting, ours then the paper's.
+fn horizon_figure(out: &Path, pts: [Vec<(f64, f64)>; 8]) -> Result<PathBuf, ReportError> {
     let [b, f, pb, pf, tb, tf, ptb, ptf] = pts;
     let n_span = vec![(25.0, 50.0), (150.0, 50.0)];
     let panels = vec![
@@ -123,7 +131,5 @@ pub(super) fn horizon_section(
         2,
         1400,
     )?;
-    let _ = writeln!(md, "![horizon study](figures/horizon.png)\n");
-    figures.push(path);
-    Ok(())
+    Ok(path)
 }

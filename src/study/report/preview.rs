@@ -80,57 +80,63 @@ pub(super) fn preview_section(
         find("paper", "slalom_fs"),
         find("preview", "slalom_fs_none_fixed"),
     ) {
-        let panels = vec![
-            Panel::new(
-                "Lateral specific force, slalom, k = 0.2",
-                "t [s]",
-                "m/s²",
-                vec![
-                    Series::dashed(
-                        "reference f_ref = k·a_veh",
-                        colors::REFERENCE,
-                        series_of(k, |r| r.reference[1].0),
-                    ),
-                    Series::line(
-                        "previewed drive",
-                        colors::FS,
-                        series_of(k, |r| r.plant[1].f),
-                    ),
-                    Series::line(
-                        "no preview (hold)",
-                        colors::EXTRA2,
-                        series_of(n, |r| r.plant[1].f),
-                    ),
-                ],
-            ),
-            Panel::new(
-                "Roll rate ω",
-                "t [s]",
-                "°/s",
-                vec![
-                    Series::line(
-                        "previewed drive",
-                        colors::FS,
-                        series_of(k, |r| r.plant[1].tilt.v.to_degrees()),
-                    ),
-                    Series::line(
-                        "no preview (hold)",
-                        colors::EXTRA2,
-                        series_of(n, |r| r.plant[1].tilt.v.to_degrees()),
-                    ),
-                ],
-            ),
-        ];
-        let path = out.join("figures/preview.png");
-        plot::figure(
-            &path,
-            "Known drive vs no preview, frequency splitting, N = 40",
-            &panels,
-            1,
-            1400,
-        )?;
+        figures.push(preview_figure(out, k, n)?);
         let _ = writeln!(md, "![preview](figures/preview.png)\n");
-        figures.push(path);
     }
     Ok(())
+}
+
+/// `figures/preview.png`: the slalom's lateral specific force and roll rate with the drive
+/// known (`k`) and with no preview (`n`).
+fn preview_figure(out: &Path, k: &SimResult, n: &SimResult) -> Result<PathBuf, ReportError> {
+    let panels = vec![
+        Panel::new(
+            "Lateral specific force, slalom, k = 0.2",
+            "t [s]",
+            "m/s²",
+            vec![
+                Series::dashed(
+                    "reference f_ref = k·a_veh",
+                    colors::REFERENCE,
+                    series_of(k, |r| r.reference[1].0),
+                ),
+                Series::line(
+                    "previewed drive",
+                    colors::FS,
+                    series_of(k, |r| r.plant[1].f),
+                ),
+                Series::line(
+                    "no preview (hold)",
+                    colors::EXTRA2,
+                    series_of(n, |r| r.plant[1].f),
+                ),
+            ],
+        ),
+        Panel::new(
+            "Roll rate ω",
+            "t [s]",
+            "°/s",
+            vec![
+                Series::line(
+                    "previewed drive",
+                    colors::FS,
+                    series_of(k, |r| r.plant[1].tilt.v.to_degrees()),
+                ),
+                Series::line(
+                    "no preview (hold)",
+                    colors::EXTRA2,
+                    series_of(n, |r| r.plant[1].tilt.v.to_degrees()),
+                ),
+            ],
+        ),
+    ];
+    let path = out.join("figures/preview.png");
+    plot::figure(
+        &path,
+        "Known drive vs no preview, frequency splitting, N = 40",
+        &panels,
+        1,
+        1400,
+    )?;
+    Ok(path)
 }
