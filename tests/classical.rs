@@ -1,7 +1,7 @@
 //! The classical washout (`--algorithm classical`): its parameters are what the documented
 //! procedure gives, and on the paper's scenarios and the held-out drives it exceeds no hard
 //! limit on the model plant, and none but the braking disc, by the overshoot of the
-//! emulator's position loop, on the emulator (where the MPC's excess is measured beside it).
+//! emulator's position loop, on the emulator (where the MPC, planning within R/‖h‖₁, holds it).
 
 use mca::classical;
 use mca::closed_loop::compensation::{Observed, PlatformLag};
@@ -121,8 +121,9 @@ fn no_hard_limit_is_exceeded_on_the_scenarios_and_drives_on_either_plant() {
             }
         }
     }
-    // The MPC on the same emulator run crosses the disc too, within the same bound: the
-    // excess is the platform loop's, not a tolerance for this filter.
+    // The MPC on the same emulator run plans with the disc shrunk by the loop's peak gain
+    // (R/‖h‖₁), so the platform's braking point stays within R where the filter's limiter,
+    // which holds R on the command, lets the loop carry it past.
     let d = scenario::load("tests/data/drives/city.csv", tuning.dt).unwrap();
     let mpc = SimConfig {
         tuning: tuning.clone(),
@@ -134,7 +135,7 @@ fn no_hard_limit_is_exceeded_on_the_scenarios_and_drives_on_either_plant() {
     let s = simulate::simulate(&d, &mpc).unwrap().summary;
     let mpc_disc = -s.margins.s_brk_radius;
     assert!(
-        mpc_disc > 1e-6 && mpc_disc <= emulator_disc_excess(&tuning),
+        mpc_disc <= 0.0 && worst_disc > 0.0,
         "MPC {mpc_disc} (classical at most {worst_disc})"
     );
 }

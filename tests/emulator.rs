@@ -170,7 +170,7 @@ fn soft_tilt_rate_matches_hard_inside_and_relaxes_outside() {
 /// (under 5 mm), a tenth of the uncompensated excess; every other hard limit holds; tracking is no
 /// worse than uncompensated by more than 5 %.
 #[test]
-fn the_smith_predictor_holds_the_tilt_rate_on_the_lagging_platform() {
+fn the_smith_predictor_holds_the_tilt_rate_and_the_disc_on_the_lagging_platform() {
     use mca::simulate::Compensation;
     for name in scenario::BUILTIN {
         let drive = scenario::builtin(name, 0.01).unwrap();
@@ -184,6 +184,15 @@ fn the_smith_predictor_holds_the_tilt_rate_on_the_lagging_platform() {
             simulate(&drive, &cfg).unwrap().summary
         };
         let (none, smith) = (run(Compensation::None), run(Compensation::Smith));
+        let model = simulate(
+            &drive,
+            &SimConfig {
+                solver: SolverKind::Generated,
+                ..SimConfig::reference(Algorithm::FrequencySplitting, 40)
+            },
+        )
+        .unwrap()
+        .summary;
         assert_eq!(
             (none.compensation.as_str(), smith.compensation.as_str()),
             ("none", "smith")
@@ -197,14 +206,22 @@ fn the_smith_predictor_holds_the_tilt_rate_on_the_lagging_platform() {
             smith.max_tilt_rate_excess_deg_s,
             smith.max_slack_deg_s
         );
-        let (disc_none, disc_smith) = (-none.margins.s_brk_radius, -smith.margins.s_brk_radius);
-        assert!(
-            disc_smith <= 5e-3 && disc_smith <= 0.1 * disc_none,
-            "{what}"
-        );
+        // Uncompensated, the lag carries the braking point past the disc; compensated, the
+        // MPC plans within R/‖h‖₁ and the platform's braking point stays within R.
+        assert!(none.margins.s_brk_radius < 0.0, "{what}");
         let m = &smith.margins;
+        assert!(m.s_brk_radius >= 0.0, "{what}");
         assert!(m.s >= 0.0 && m.v >= 0.0 && m.a >= 0.0, "{what}");
         assert!(m.theta_deg >= 0.0 && m.theta_brk_deg >= 0.0, "{what}");
-        assert!(smith.rmse_total <= 1.05 * none.rmse_total, "{what}");
+        // The disc shrunk by ‖h‖₁ (3 %) costs some tracking: within 5 % of the model plant's.
+        assert!(smith.rmse_total <= 1.05 * model.rmse_total, "{what}");
+        let params = mca::emulator::EmulatorParams::default();
+        let lag =
+            mca::closed_loop::compensation::PlatformLag::of(&params.actuator, params.substeps);
+        let planned = smith
+            .planning_disc_radius_m
+            .expect("the planning radius is reported");
+        assert!((planned - 0.5 / lag.peak_gain()).abs() < 1e-12, "{what}");
+        assert_eq!(none.planning_disc_radius_m, None, "{what}");
     }
 }

@@ -19,7 +19,9 @@
 //!   non-linearity, saturation, a disturbance) comes back through the measurement, as in a
 //!   Smith predictor. The measured tilt rate is then the command's seen through the position
 //!   loop: within the threshold times the loop's peak gain ([`PlatformLag::peak_gain`],
-//!   1.031 at ζ = 0.8) plus what the model misses; so is the braking point within the disc.
+//!   1.031 at ζ = 0.8) plus what the model misses. The braking point would be so too; the
+//!   MPC plans with the disc shrunk by that gain instead ([`Observed::disc_margin`]), so
+//!   that the platform's braking point stays within the disc itself.
 
 use super::config::Compensation;
 use crate::actuator::ActuatorParams;
@@ -185,6 +187,9 @@ pub struct Observed<P> {
     /// Samples by which the previewed references are led (the lag the Smith predictor
     /// leaves: the platform feels the command that much later).
     lead: usize,
+    /// What the controller divides the braking disc's radius by to plan (see
+    /// [`Self::disc_margin`]).
+    disc_margin: f64,
 }
 
 impl<P: Plant> Observed<P> {
@@ -195,21 +200,26 @@ impl<P: Plant> Observed<P> {
             model: None,
             compensation: Compensation::None,
             lead: 0,
+            disc_margin: 1.0,
         }
     }
 
     /// A plant that responds to its command with `lag`, seen through `compensation`; `dt`
     /// is the MPC's sample time, s.
     pub fn lagging(plant: P, lag: &PlatformLag, dt: f64, compensation: Compensation) -> Self {
-        let lead = match compensation {
-            Compensation::Smith => (lag.group_delay_s() / dt).round().max(0.0) as usize,
-            Compensation::None => 0,
+        let (lead, disc_margin) = match compensation {
+            Compensation::Smith => (
+                (lag.group_delay_s() / dt).round().max(0.0) as usize,
+                lag.peak_gain(),
+            ),
+            Compensation::None => (0, 1.0),
         };
         Self {
             plant,
             model: Some(PlatformModel::new(lag, dt)),
             compensation,
             lead,
+            disc_margin,
         }
     }
 
@@ -217,6 +227,16 @@ impl<P: Plant> Observed<P> {
     /// a group delay later, meets the reference: 0 unless the lag is compensated.
     pub fn lead_samples(&self) -> usize {
         self.lead
+    }
+
+    /// What the controller divides the braking disc's radius by to plan, ≥ 1. With the Smith
+    /// predictor the MPC holds its limits on its command, and the platform follows the
+    /// command through its position loop, which can amplify a bounded signal by its peak
+    /// gain ‖h‖₁ ([`PlatformLag::peak_gain`]); the braking point is linear in the state, so
+    /// a command whose braking point stays within R/‖h‖₁ gives a platform whose braking point
+    /// stays within R (where the kinematics are linear). 1 without lag or compensation.
+    pub fn disc_margin(&self) -> f64 {
+        self.disc_margin
     }
 
     /// The plant's present output.

@@ -128,6 +128,11 @@ pub struct Summary {
     /// the next state within the hard limits.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub limited_steps: Option<usize>,
+    /// The MPC only, on a lagging platform with the Smith predictor: the braking disc's radius
+    /// it planned with, m, the tuning's divided by the position loop's peak gain ‖h‖₁ (the
+    /// limits are judged on the tuning's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub planning_disc_radius_m: Option<f64>,
     /// The generated solver's work (absent on the reference path).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub generated: Option<GeneratedWork>,
@@ -409,6 +414,7 @@ pub fn summarize(
             .count(),
         timing_repeats: cfg.timing_repeats.max(1),
         limited_steps: None,
+        planning_disc_radius_m: None,
         generated: {
             let stats: Vec<_> = trace.iter().filter_map(|r| r.stats).collect();
             (!stats.is_empty()).then(|| GeneratedWork::of(&stats))

@@ -58,27 +58,35 @@ pub fn simulate_observed(
     cfg: &SimConfig,
     observer: StepObserver,
 ) -> Result<SimResult, NotAvailable> {
-    let solver = match (cfg.cueing, cfg.solver) {
-        (Cueing::Mpc, SolverKind::Generated) => Some(generated_solver(cfg)?),
-        _ => None,
-    };
     match cfg.plant {
-        PlantKind::Model => Ok(run(
-            drive,
-            cfg,
-            Observed::as_measured(ModelPlant::new(cfg.tuning.dt)),
-            solver,
-            observer,
-            |_| None,
-        )),
-        PlantKind::Emulator => Ok(run(
-            drive,
-            cfg,
-            Observed::emulator(EmulatorParams::default(), cfg.tuning.dt, cfg.compensation),
-            solver,
-            observer,
-            |p| Some(p.usage()),
-        )),
+        PlantKind::Model => {
+            let plant = Observed::as_measured(ModelPlant::new(cfg.tuning.dt));
+            let solver = run_solver(cfg, &plant)?;
+            Ok(run(drive, cfg, plant, solver, observer, |_| None))
+        }
+        PlantKind::Emulator => {
+            let plant =
+                Observed::emulator(EmulatorParams::default(), cfg.tuning.dt, cfg.compensation);
+            let solver = run_solver(cfg, &plant)?;
+            Ok(run(drive, cfg, plant, solver, observer, |p| {
+                Some(p.usage())
+            }))
+        }
+    }
+}
+
+/// The generated solver of a run that asks for it, planning with the disc its plant leaves
+/// ([`Observed::disc_margin`]); none for the reference path and the classical washout.
+fn run_solver<P: Plant>(
+    cfg: &SimConfig,
+    plant: &Observed<P>,
+) -> Result<Option<Box<dyn StepSolver>>, NotAvailable> {
+    match (cfg.cueing, cfg.solver) {
+        (Cueing::Mpc, SolverKind::Generated) => {
+            let radius = cfg.tuning.braking.radius / plant.disc_margin();
+            generated_solver_planning(cfg, online_settings(cfg), radius).map(Some)
+        }
+        _ => Ok(None),
     }
 }
 
@@ -98,6 +106,15 @@ pub fn online_settings(cfg: &SimConfig) -> Settings<f64> {
 pub fn generated_solver_with(
     cfg: &SimConfig,
     settings: Settings<f64>,
+) -> Result<Box<dyn StepSolver>, NotAvailable> {
+    generated_solver_planning(cfg, settings, cfg.tuning.braking.radius)
+}
+
+/// [`generated_solver_with`], planning with the braking disc's radius `disc_radius`, m.
+fn generated_solver_planning(
+    cfg: &SimConfig,
+    settings: Settings<f64>,
+    disc_radius: f64,
 ) -> Result<Box<dyn StepSolver>, NotAvailable> {
     let alg = cfg.algorithm.as_str();
     if !crate::generated::GENERATED.contains(&(alg, cfg.horizon)) {
@@ -120,7 +137,7 @@ pub fn generated_solver_with(
                 .into(),
         ));
     }
-    crate::online::generated(alg, cfg.horizon, settings)
+    crate::online::generated_planning(alg, cfg.horizon, settings, Some(disc_radius))
         .ok_or_else(|| NotAvailable("--solver generated: the generated data is unreadable".into()))
 }
 
@@ -227,7 +244,10 @@ fn run<P: Plant>(
             (refs, last)
         }
     };
-    let form = Formulation::new(tuning, cfg.algorithm, cfg.horizon)
+    // The MPC plans with the disc its plant leaves; the limits are judged on the tuning's.
+    let mut planning = tuning.clone();
+    planning.braking.radius /= plant.disc_margin();
+    let form = Formulation::new(&planning, cfg.algorithm, cfg.horizon)
         .with_soft_tilt_rate(cfg.soft_tilt_rate());
     let steps = cfg.max_steps.map_or(drive.len(), |m| m.min(drive.len()));
     let mut trace = Vec::with_capacity(steps);
@@ -273,6 +293,8 @@ fn run<P: Plant>(
     let mut summary = metrics::summarize(drive, cfg, k, &trace, usage(&plant.plant));
     if classical.is_some() {
         summary.limited_steps = Some(limited_steps);
+    } else if planning.braking.radius != tuning.braking.radius {
+        summary.planning_disc_radius_m = Some(planning.braking.radius);
     }
     SimResult { trace, summary }
 }

@@ -7,7 +7,7 @@
 use super::{SolverStep, StepSolver};
 use mca_codegen::{kkt::KktSettings, ProblemData};
 use mca_codegen::{Formulation, StepInput};
-use mca_runtime::problem::{Problem, WithHorizon};
+use mca_runtime::problem::{Problem, Row, WithHorizon};
 use mca_runtime::solver::{References, Settings, Solver};
 use mca_runtime::table::Table;
 use std::time::Instant;
@@ -98,39 +98,81 @@ pub fn generated(
     n: usize,
     settings: Settings<f64>,
 ) -> Option<Box<dyn StepSolver>> {
-    crate::generated::with_horizon(algorithm, n, Build(settings)).flatten()
+    generated_planning(algorithm, n, settings, None)
+}
+
+/// [`generated`], planning with the braking disc's radius `disc_radius` (m) instead of the
+/// generated one where given: the same QP with a tighter disc, as a controller plans that
+/// must leave the platform room to overshoot its command.
+pub fn generated_planning(
+    algorithm: &str,
+    n: usize,
+    settings: Settings<f64>,
+    disc_radius: Option<f64>,
+) -> Option<Box<dyn StepSolver>> {
+    let build = Build {
+        settings,
+        disc_radius,
+    };
+    crate::generated::with_horizon(algorithm, n, build).flatten()
 }
 
 /// The visitor that builds a boxed solver of a generated module's horizon.
-struct Build(Settings<f64>);
+struct Build {
+    settings: Settings<f64>,
+    disc_radius: Option<f64>,
+}
 
 impl WithHorizon<f64> for Build {
     type Output = Option<Box<dyn StepSolver>>;
     fn visit<const N: usize>(
         self,
-        problem: Problem<'static, f64>,
+        mut problem: Problem<'static, f64>,
         table: Option<Table<'static, f64>>,
     ) -> Self::Output {
-        boxed::<N>(problem, table, self.0)
+        if let Some(r) = self.disc_radius {
+            problem.rows[Row::SBrk as usize].bound = r;
+        }
+        boxed::<N>(problem, table, self.settings)
     }
 }
 
 /// Builds a solver for `problem` (horizon taken from it) and, if given, its explicit table,
-/// if the horizon is one this build instantiates.
+/// if the horizon is one this build generates (the generated modules' horizons are the ones
+/// instantiated, so any module of that horizon serves to name N).
 pub fn for_problem(
     problem: Problem<'static, f64>,
     table: Option<Table<'static, f64>>,
     settings: Settings<f64>,
 ) -> Option<Box<dyn StepSolver>> {
-    macro_rules! horizons {
-        ($($n:literal),*) => {
-            match problem.n {
-                $($n => boxed::<$n>(problem, table, settings),)*
-                _ => None,
-            }
-        };
+    let (algorithm, n) = crate::generated::GENERATED
+        .iter()
+        .find(|(_, n)| *n == problem.n)?;
+    let given = BuildGiven {
+        problem,
+        table,
+        settings,
+    };
+    crate::generated::with_horizon(algorithm, *n, given).flatten()
+}
+
+/// The visitor that builds a boxed solver of a generated module's horizon for a problem of
+/// the caller's (the module's own problem and table are not used).
+struct BuildGiven {
+    problem: Problem<'static, f64>,
+    table: Option<Table<'static, f64>>,
+    settings: Settings<f64>,
+}
+
+impl WithHorizon<f64> for BuildGiven {
+    type Output = Option<Box<dyn StepSolver>>;
+    fn visit<const N: usize>(
+        self,
+        _generated: Problem<'static, f64>,
+        _table: Option<Table<'static, f64>>,
+    ) -> Self::Output {
+        boxed::<N>(self.problem, self.table, self.settings)
     }
-    horizons!(5, 10, 20, 25, 30, 35, 40, 50, 60, 80, 100, 120, 150, 200)
 }
 
 /// Builds the problem data of `form` at run time, as the generator would, and leaks it to
