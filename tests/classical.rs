@@ -3,10 +3,10 @@
 //! limit on the model plant, and none but the braking disc, by the overshoot of the
 //! emulator's position loop, on the emulator (where the MPC, planning within R/‖h‖₁, holds it).
 
-use mca::classical;
 use mca::closed_loop::compensation::{Observed, PlatformLag};
 use mca::scenario;
 use mca::simulate::{self, Cueing, PlantKind, SimConfig};
+use mca::study::classical_tuning;
 use mca::Tuning;
 use mca_codegen::Algorithm;
 use std::path::Path;
@@ -28,7 +28,7 @@ fn config(tuning: &Tuning, plant: PlantKind, scale: Option<f64>) -> SimConfig {
 #[test]
 fn the_parameters_in_the_tuning_file_are_the_procedures() {
     let tuning = file_tuning();
-    let tuned = classical::tune(&tuning);
+    let tuned = classical_tuning::tune(&tuning);
     assert_eq!(
         tuning.classical, tuned.params,
         "rerun the procedure: {tuned:?}"
@@ -46,7 +46,7 @@ fn the_parameters_in_the_tuning_file_are_the_procedures() {
     let fits = |p: &mca_codegen::tuning::Classical| {
         drives.iter().all(|d| {
             let mut plant = Observed::as_measured(mca::plant::ModelPlant::new(tuning.dt));
-            let run = classical::unlimited_run(&tuning, p, d, d.default_scale, &mut plant);
+            let run = classical_tuning::unlimited_run(&tuning, p, d, d.default_scale, &mut plant);
             run.within_workspace && run.within_tilt_rate
         })
     };

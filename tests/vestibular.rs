@@ -98,25 +98,20 @@ fn false_rotation_time_follows_the_canal_step_response() {
             .filter(|&k| 5.0 * step_response(&tf, &poles, k as f64 * dt) > 3.0)
             .count() as f64;
     assert!((expect - 2.6).abs() < 0.5, "{expect}");
-    let rows: Vec<mca::simulate::TraceRow> = (0..n)
-        .map(|k| {
-            let mut plant = [mca::plant::AxisOutput::default(); 2];
-            plant[0].tilt.v = 5f64.to_radians();
-            plant[0].f = 0.5;
-            mca::simulate::TraceRow {
-                t: k as f64 * dt,
-                reference: [(-0.5, 0.0, 0.0), (0.0, 0.0, 0.0)],
-                plant,
-                input: [[0.0; 2]; 2],
-                solve_time_us: 0.0,
-                iterations: 0,
-                status: mca_runtime::StepStatus::Solved,
-                max_slack: 0.0,
-                stats: None,
-            }
-        })
-        .collect();
-    let p = vestibular::perceived(&rows, dt);
+    // Axis 0: 5 °/s of tilt rate and 0.5 m/s² against a vehicle's −0.5; axis 1 at rest.
+    let axes = [
+        vestibular::AxisMotion {
+            f_platform: vec![0.5; n],
+            f_vehicle: vec![-0.5; n],
+            omega: vec![5f64.to_radians(); n],
+        },
+        vestibular::AxisMotion {
+            f_platform: vec![0.0; n],
+            f_vehicle: vec![0.0; n],
+            omega: vec![0.0; n],
+        },
+    ];
+    let p = vestibular::perceived(&axes, dt);
     assert!((p.false_rotation_s[0] - expect).abs() <= 2.0 * dt, "{p:?}");
     assert_eq!(p.false_rotation_s[1], 0.0);
     // The specific force is of the wrong sign above threshold all the time on axis 0.

@@ -3,7 +3,7 @@
 //!
 //! One module per (horizon, algorithm), named `n{N}_{algorithm}` (`n40_fs`), holding the
 //! problem data of [`ProblemData`] as `static`s and a `problem()` that assembles the runtime's
-//! [`Problem`](mca_runtime::problem::Problem) view. Every array is a literal (the largest, the
+//! [`Problem`] view. Every array is a literal (the largest, the
 //! N = 150 factors, about 2·10⁴ values).
 
 use crate::data::ProblemData;

@@ -13,8 +13,7 @@ use mca_codegen::{braking, Tuning};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-/// A limit counts as exceeded beyond this (SI units: m, m/s, m/s², rad, rad/s).
-pub const VIOLATION_TOL: f64 = 1e-6;
+pub use crate::plant::VIOLATION_TOL;
 
 /// How close the run came to each limit: limit minus the largest value reached
 /// (negative = exceeded). Angles in degrees.
@@ -405,7 +404,7 @@ pub fn summarize(
             .map(|r| r.max_slack)
             .fold(0.0, f64::max)
             .to_degrees(),
-        perceived: crate::vestibular::perceived(trace, drive.dt),
+        perceived: crate::vestibular::perceived(&motion_of(trace), drive.dt),
         actuator,
         deadline_us: cfg.tuning.deadline_us(),
         deadline_misses: times
@@ -421,4 +420,13 @@ pub fn summarize(
         },
         input_faults: faults::check(drive, &FaultChecks::default()),
     }
+}
+
+/// The trace's two axes as the perception models read them.
+fn motion_of(trace: &[TraceRow]) -> [crate::vestibular::AxisMotion; 2] {
+    [0, 1].map(|ax| crate::vestibular::AxisMotion {
+        f_platform: trace.iter().map(|r| r.plant[ax].f).collect(),
+        f_vehicle: trace.iter().map(|r| r.reference[ax].0).collect(),
+        omega: trace.iter().map(|r| r.plant[ax].tilt.v).collect(),
+    })
 }

@@ -8,7 +8,7 @@
 //! `summary.json` reports what was found as `input_faults`, so that a run on a faulty
 //! recording is not mistaken for a run on a clean one.
 
-use crate::scenario::Drive;
+use super::Drive;
 use serde::Serialize;
 
 /// What the checks call a fault. Defaults in the field docs.

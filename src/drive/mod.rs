@@ -13,7 +13,43 @@ pub mod faults;
 pub mod kitti;
 pub mod text;
 
+use faults::SampleTiming;
 use std::path::{Path, PathBuf};
+
+/// A drive on the MPC's time grid: vehicle accelerations per axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drive {
+    /// Scenario name (built-in name or file path).
+    pub name: String,
+    /// Time of the first sample, s.
+    pub t0: f64,
+    /// Sample time, s.
+    pub dt: f64,
+    /// Longitudinal vehicle acceleration a_veh,long, m/s².
+    pub a_long: Vec<f64>,
+    /// Lateral vehicle acceleration a_veh,lat, m/s².
+    pub a_lat: Vec<f64>,
+    /// The paper's scaling factor for this scenario (1 for drive files).
+    pub default_scale: f64,
+    /// How the recording was sampled before resampling: drives read from a file only
+    /// (`None` for the built-in scenarios and generated drives).
+    pub timing: Option<SampleTiming>,
+}
+
+impl Drive {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.a_long.len()
+    }
+    /// True when the drive has no samples.
+    pub fn is_empty(&self) -> bool {
+        self.a_long.is_empty()
+    }
+    /// Duration, s.
+    pub fn duration(&self) -> f64 {
+        self.len().saturating_sub(1) as f64 * self.dt
+    }
+}
 
 /// Error reading a drive file. Every variant names the file; cell errors name line and column.
 #[derive(Debug, thiserror::Error)]

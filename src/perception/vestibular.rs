@@ -21,7 +21,6 @@
 //! vehicle does not pitch or roll (the drives carry no rotation), so every rotation the
 //! simulator's driver perceives is a false cue.
 
-use crate::closed_loop::step_record::TraceRow;
 use serde::Serialize;
 
 /// A continuous-time transfer function `num(s) / den(s)`, coefficients from the highest power
@@ -200,22 +199,32 @@ pub const ROTATION_THRESHOLD: f64 = 3.0 * std::f64::consts::PI / 180.0;
 /// Specific-force perception threshold, m/s² (Reid and Nahon 1985).
 pub const SPECIFIC_FORCE_THRESHOLD: f64 = 0.17;
 
-/// The perceived-motion metrics of a trace at sample time `dt`.
-pub fn perceived(trace: &[TraceRow], dt: f64) -> Perceived {
+/// One axis of a run as the perception models read it, one value per sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AxisMotion {
+    /// The platform's specific force, m/s².
+    pub f_platform: Vec<f64>,
+    /// The vehicle's (the reference f̂), m/s².
+    pub f_vehicle: Vec<f64>,
+    /// The platform's tilt rate, rad/s.
+    pub omega: Vec<f64>,
+}
+
+/// The perceived-motion metrics of a run's two axes at sample time `dt`.
+pub fn perceived(axes: &[AxisMotion; 2], dt: f64) -> Perceived {
     let oto = Otolith::default().transfer_function().tustin(dt);
     let scc = SemicircularCanal::default().transfer_function().tustin(dt);
     let mut out = Perceived::default();
-    if trace.is_empty() {
+    let samples = axes[0].f_platform.len();
+    if samples == 0 {
         return out;
     }
-    for ax in 0..2 {
-        let f_sim: Vec<f64> = trace.iter().map(|r| r.plant[ax].f).collect();
-        let f_veh: Vec<f64> = trace.iter().map(|r| r.reference[ax].0).collect();
-        let omega: Vec<f64> = trace.iter().map(|r| r.plant[ax].tilt.v).collect();
-        let (p_sim, p_veh, p_rot) = (oto.apply(&f_sim), oto.apply(&f_veh), scc.apply(&omega));
+    for (ax, motion) in axes.iter().enumerate() {
+        let (f_sim, f_veh, omega) = (&motion.f_platform, &motion.f_vehicle, &motion.omega);
+        let (p_sim, p_veh, p_rot) = (oto.apply(f_sim), oto.apply(f_veh), scc.apply(omega));
         let sq: f64 = p_sim.iter().zip(&p_veh).map(|(a, b)| (a - b).powi(2)).sum();
-        out.rmse_f[ax] = (sq / trace.len() as f64).sqrt();
-        let count = |pred: &dyn Fn(usize) -> bool| (0..trace.len()).filter(|&k| pred(k)).count();
+        out.rmse_f[ax] = (sq / samples as f64).sqrt();
+        let count = |pred: &dyn Fn(usize) -> bool| (0..samples).filter(|&k| pred(k)).count();
         out.false_rotation_s[ax] = dt * count(&|k| p_rot[k].abs() > ROTATION_THRESHOLD) as f64;
         out.wrong_sign_s[ax] = dt
             * count(&|k| f_sim[k].abs() > SPECIFIC_FORCE_THRESHOLD && f_sim[k] * f_veh[k] < 0.0)

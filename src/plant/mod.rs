@@ -11,6 +11,10 @@ pub mod hexapod;
 
 use mca_runtime::{Chain, ChainState, GRAVITY};
 
+/// A hard limit counts as exceeded on the achieved state beyond this (SI units: m, m/s,
+/// m/s², rad, rad/s).
+pub const VIOLATION_TOL: f64 = 1e-6;
+
 /// What the plant reports of one axis: its state and the specific force felt.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AxisOutput {

@@ -2,5 +2,6 @@
 //! (`bench`) and the QP export for outside solvers (`export`).
 
 pub mod bench;
+pub mod classical_tuning;
 pub mod export;
 pub mod report;

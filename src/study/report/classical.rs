@@ -106,7 +106,7 @@ pub fn section(
          low-pass at {:.3} rad/s (ζ = {}), limited to the tilt limit and the {} °/s rate; the \
          platform follows the filters' motion with a triple pole at −{} rad/s, and the \
          runtime's safe command keeps every move within the hard limits. The parameters are \
-         the documented procedure's (`classical::tune`: the largest translational gain that \
+         the documented procedure's (`study::classical_tuning::tune`: the largest translational gain that \
          keeps the three scenarios inside every limit without the limiter's help, at the best \
          high-pass frequency of a grid; then the stiffest tracker that keeps them inside the \
          workspace on the emulator), so the filter uses the same workspace as the MPC. The MPC \
