@@ -37,7 +37,7 @@ mod stage;
 
 use super::dense::{dot, solve_lower, solve_upper_t, ChainModel};
 use crate::real::Real;
-use stage::{eliminate, InputBlock, Stage};
+use stage::{eliminate, Stage};
 
 /// One equality of a stage, `φ·x_{k+1} = d`, on the block's next state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -151,7 +151,8 @@ impl<T: Real> Tolerances<T> {
 /// resume at stage k − 1 when only the stages before k changed.
 #[derive(Clone, Copy, Debug)]
 struct CostToGo<T, const S: usize> {
-    /// `P` of `W_k(x) = ½xᵀPx + pᵀx`.
+    /// `P` of `W_k(x) = ½xᵀPx + pᵀx`, its upper triangle (j ≥ i) only: it is read only where a
+    /// pass resumes, once, while the pass stores every entry of every stage's `P`.
     p: [[T; S]; S],
     /// `p`.
     pv: [T; S],
@@ -247,7 +248,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
     ) -> Result<(), LqError> {
         let top = self.restart_stage(top);
         let (mut pm, mut pv) = match self.to_go.get(top + 1) {
-            Some(c) => (c.p, c.pv),
+            Some(c) => (mirrored_upper(&c.p), c.pv),
             None => ([[T::ZERO; S]; S], [T::ZERO; S]),
         };
         let mut carried: Equalities<T, S, P> = Equalities::default();
@@ -255,10 +256,6 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         // The stage blocks, written in place by each stage (whole, or the rows it reads):
         // returned by value they were copied on every stage, which on a Cortex-M4 is a
         // library `memcpy` call each.
-        let mut inputs = InputBlock {
-            w: [[T::ZERO; S]; M],
-            wv: [[T::ZERO; 1]; M],
-        };
         let mut y = [[T::ZERO; S]; M];
         let mut phi = [[T::ZERO; S]; P];
         let mut d = [T::ZERO; P];
@@ -287,11 +284,11 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             eliminate::<T, S, M, P>(chain, &mut phi, &mut d, &mut e, st, p, tol)?;
             st.originals = originals;
             st.carried = carried.len();
-            st.factor_inputs(chain, r, &pm, &pv, &mut inputs)?;
-            st.factor_pivots(chain, &inputs, &e, &phi, &d, &mut y)?;
-            st.set_gains(&inputs);
+            st.factor_inputs(chain, r, &pm, &pv)?;
+            st.factor_pivots(chain, &e, &phi, &d, &mut y)?;
+            st.set_feed_forward();
             let to_go = &mut self.to_go[k];
-            st.cost_to_go(chain, &mut pm, &pv, &inputs, &y, to_go)?;
+            st.cost_to_go(chain, &mut pm, &pv, &y, to_go)?;
             // The remainders, as constraints on x_k.
             carried.clear();
             for &i in &st.order[st.pivots..st.pivots + st.remainders] {
@@ -344,6 +341,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                 wv[m][0] = hv[m];
             }
             solve_lower(&st.l, M, &mut wv);
+            st.wv = wv;
             let mut nu_ff = [[T::ZERO; 1]; M];
             for i in 0..q {
                 let mut zw = T::ZERO;
@@ -410,13 +408,12 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         let mut x = *x0;
         for k in 0..N {
             let st = &self.stages[k];
-            let mut u = [T::ZERO; M];
-            for (m, um) in u.iter_mut().enumerate() {
-                *um = dot(&st.gain[m], &x) + st.ff[m];
-            }
+            let mut nu = [T::ZERO; M];
             for i in 0..st.pivots {
-                self.pivot_nu[k][i] = dot(&st.nu_gain[i], &x) + st.nu_ff[i];
+                nu[i] = dot(&st.nu_gain[i], &x) + st.nu_ff[i];
             }
+            self.pivot_nu[k] = nu;
+            let u = st.input_at(&x, &nu);
             x = chain.step(&x, &u);
             self.u[k] = u;
             self.x[k] = x;
@@ -448,6 +445,17 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         }
         Ok(())
     }
+}
+
+/// The symmetric matrix whose upper triangle (j ≥ i) is that of `p`.
+fn mirrored_upper<T: Real, const S: usize>(p: &[[T; S]; S]) -> [[T; S]; S] {
+    let mut m = *p;
+    for i in 0..S {
+        for j in 0..i {
+            m[i][j] = p[j][i];
+        }
+    }
+    m
 }
 
 #[cfg(test)]

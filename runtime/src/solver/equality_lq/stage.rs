@@ -10,10 +10,16 @@ use crate::solver::dense::{
 };
 
 /// What the backward pass keeps of one stage.
+///
+/// The input law `u = K x + κ` is kept as its parts, `K x = −L⁻ᵀ(W x + Z N_ν x)`: forming K
+/// (M×S) would cost a product and a substitution per column at every stage of every pass,
+/// applying the parts costs the forward pass a few products per stage.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Stage<T, const S: usize, const M: usize, const P: usize> {
-    /// Feedback `K` (M×S) and feed-forward `κ`.
-    pub(super) gain: [[T; S]; M],
+    /// `W = L⁻¹G` (M×S) and `w = L⁻¹h` (as one column), so that `GᵀH⁻¹G = WᵀW`.
+    pub(super) w: [[T; S]; M],
+    pub(super) wv: [[T; 1]; M],
+    /// The feed-forward `κ`.
     pub(super) ff: [T; M],
     /// The pivots' multipliers `ν = N_ν x + n_ν` (first `pivots` rows).
     pub(super) nu_gain: [[T; S]; M],
@@ -39,7 +45,8 @@ pub(super) struct Stage<T, const S: usize, const M: usize, const P: usize> {
 impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<T, S, M, P> {
     fn default() -> Self {
         Self {
-            gain: [[T::ZERO; S]; M],
+            w: [[T::ZERO; S]; M],
+            wv: [[T::ZERO; 1]; M],
             ff: [T::ZERO; M],
             nu_gain: [[T::ZERO; S]; M],
             nu_ff: [T::ZERO; M],
@@ -58,16 +65,10 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<
     }
 }
 
-/// The stage's input block after [`Stage::factor_inputs`]: `W = L⁻¹G` and `w = L⁻¹h`, so
-/// that `GᵀH⁻¹G = WᵀW`.
-pub(super) struct InputBlock<T, const S: usize, const M: usize> {
-    pub(super) w: [[T; S]; M],
-    pub(super) wv: [[T; 1]; M],
-}
-
 impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> {
-    /// The stage problem in the inputs: `H = R + BᵀPB = L Lᵀ`, `G = BᵀPA` (kept), `h = Bᵀp`.
-    /// Row m of `BᵀP` combines three rows of P (symmetric), so it is built row-wise.
+    /// The stage problem in the inputs: `H = R + BᵀPB = L Lᵀ`, `G = BᵀPA`, `h = Bᵀp`, and
+    /// `W = L⁻¹G`, `w = L⁻¹h` (all kept). Row m of `BᵀP` combines three rows of P
+    /// (symmetric), so it is built row-wise.
     #[inline(always)]
     pub(super) fn factor_inputs(
         &mut self,
@@ -75,7 +76,6 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
         r: &[T; M],
         pm: &[[T; S]; S],
         pv: &[T; S],
-        inputs: &mut InputBlock<T, S, M>,
     ) -> Result<(), LqError> {
         let b = &chain.b;
         let mut h = [[T::ZERO; M]; M];
@@ -93,12 +93,12 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
         if !cholesky_into(&h, M, &mut self.l) {
             return Err(LqError::NotPositiveDefinite);
         }
-        solve_lower_from(&self.l, M, &self.g, &mut inputs.w);
+        solve_lower_from(&self.l, M, &self.g, &mut self.w);
         // w = L⁻¹h, as a one-column system.
         for m in 0..M {
-            inputs.wv[m][0] = hv[m];
+            self.wv[m][0] = hv[m];
         }
-        solve_lower(&self.l, M, &mut inputs.wv);
+        solve_lower(&self.l, M, &mut self.wv);
         Ok(())
     }
 
@@ -111,14 +111,13 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
     pub(super) fn factor_pivots(
         &mut self,
         chain: &ChainModel<T>,
-        inputs: &InputBlock<T, S, M>,
         e: &[[T; M]; P],
         phi: &[[T; S]; P],
         d: &[T; P],
         y: &mut [[T; S]; M],
     ) -> Result<(), LqError> {
         let (q, ord) = (self.pivots, self.order);
-        let (w, wv) = (&inputs.w, &inputs.wv);
+        let (w, wv) = (&self.w, &self.wv);
         if q == 0 {
             return Ok(());
         }
@@ -172,46 +171,53 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
         Ok(())
     }
 
-    /// The input law `u = K x + κ`: `K = −L⁻ᵀ(W + Z N_ν)`, `κ = −L⁻ᵀ(w + Z n_ν)`, negated
-    /// first (exactly: the substitution is odd in its right-hand side).
+    /// The feed-forward of the input law, `κ = −L⁻ᵀ(w + Z n_ν)`, negated first (exactly: the
+    /// substitution is odd in its right-hand side).
     #[inline(always)]
-    pub(super) fn set_gains(&mut self, inputs: &InputBlock<T, S, M>) {
+    pub(super) fn set_feed_forward(&mut self) {
         let q = self.pivots;
         let mut ffc = [[T::ZERO; 1]; M];
         for m in 0..M {
-            for c in 0..S {
-                self.gain[m][c] = -inputs.w[m][c];
-            }
-            ffc[m][0] = -inputs.wv[m][0];
+            ffc[m][0] = -self.wv[m][0];
             for i in 0..q {
-                let zi = self.z[m][i];
-                for c in 0..S {
-                    self.gain[m][c] -= zi * self.nu_gain[i][c];
-                }
-                ffc[m][0] -= zi * self.nu_ff[i];
+                ffc[m][0] -= self.z[m][i] * self.nu_ff[i];
             }
         }
-        solve_upper_t(&self.l, M, &mut self.gain);
         solve_upper_t(&self.l, M, &mut ffc);
         for m in 0..M {
             self.ff[m] = ffc[m][0];
         }
     }
 
-    /// The cost-to-go of x_k into `out`: `P' = AᵀPA − WᵀW + YᵀY` (upper triangle, then
-    /// mirrored), and its linear part ([`Stage::linear_to_go`]). `P'` is also written over
-    /// `pm` (the next stage's P, read first), where the stage before starts from it.
+    /// The input at state `x` with the pivots' multipliers `nu` there (`ν = N_ν x + n_ν`):
+    /// `u = −L⁻ᵀ(W x + w + Z ν)`, which is `K x + κ`.
+    #[inline(always)]
+    pub(super) fn input_at(&self, x: &[T; S], nu: &[T; M]) -> [T; M] {
+        let mut v = [[T::ZERO; 1]; M];
+        for m in 0..M {
+            let mut s = -(dot(&self.w[m], x) + self.wv[m][0]);
+            for i in 0..self.pivots {
+                s -= self.z[m][i] * nu[i];
+            }
+            v[m][0] = s;
+        }
+        solve_upper_t(&self.l, M, &mut v);
+        core::array::from_fn(|m| v[m][0])
+    }
+
+    /// The cost-to-go of x_k into `out`: `P' = AᵀPA − WᵀW + YᵀY` (its upper triangle), and
+    /// its linear part ([`Stage::linear_to_go`]). `P'` is also written whole over `pm` (the
+    /// next stage's P, read first), where the stage before starts from it.
     #[inline(always)]
     pub(super) fn cost_to_go(
         &self,
         chain: &ChainModel<T>,
         pm: &mut [[T; S]; S],
         pv: &[T; S],
-        inputs: &InputBlock<T, S, M>,
         y: &[[T; S]; M],
         out: &mut CostToGo<T, S>,
     ) -> Result<(), LqError> {
-        let (q, w) = (self.pivots, &inputs.w);
+        let (q, w) = (self.pivots, &self.w);
         chain.at_p_a_upper_into(pm, &mut out.p);
         match q {
             0 => downdate_upper::<T, S, M, 0>(&mut out.p, w, y, pm),
@@ -252,9 +258,9 @@ fn norm<T: Real, const K: usize>(v: &[T; K]) -> T {
     dot(v, v).sqrt()
 }
 
-/// `P ← P − WᵀW + YᵀY` on the upper triangle of `P` (`AᵀPA` there), mirrored into the
-/// lower one, and the result written over `copy` too (four stores per entry cost less than
-/// copying the matrix afterwards, a `memcpy` call on a Cortex-M4); Y's first `Q` rows (Q =
+/// `P ← P − WᵀW + YᵀY` on the upper triangle of `P` (`AᵀPA` there), and the result written
+/// whole over `copy` too (three stores per entry cost less than copying the matrix
+/// afterwards, a `memcpy` call on a Cortex-M4); Y's first `Q` rows (Q =
 /// the stage's pivots, at most M). A constant `Q`, so every
 /// entry's sums are unrolled: a loop over the pivots inside every entry costs more than its
 /// arithmetic at these sizes.
@@ -276,7 +282,6 @@ fn downdate_upper<T: Real, const S: usize, const M: usize, const Q: usize>(
                 v += yi[a] * yi[b];
             }
             p[a][b] = v;
-            p[b][a] = v;
             copy[a][b] = v;
             copy[b][a] = v;
         }
