@@ -295,6 +295,12 @@ fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
     let mut paths = std::collections::BTreeMap::new();
     let mut solves = vec![];
     let mut se = 0.0;
+    let mut csv = std::env::var("CSV").ok().map(|p| {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(p).unwrap());
+        use std::io::Write;
+        writeln!(f, "{CSV_HEADER}").unwrap();
+        f
+    });
     for i in 0..drive.len() {
         let out = plant.output();
         let x0 = [out[0].state(), out[1].state()].map(|x| x.map(|v| v as f32));
@@ -327,6 +333,18 @@ fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
         }
         solves.push(step.stats.refine.solves + step.stats.admm_iterations);
         work.push(step.stats.work);
+        if let Some(f) = csv.as_mut() {
+            csv_row(f, i, 0.0, &step.stats);
+        }
+        if std::env::var("DISC_TOP").is_ok() {
+            let ws = solver.working_set();
+            let top = (0..N).rev().find(|&k| ws.disc[k]).map_or(-1, |k| k as i64);
+            let low = (0..N).find(|&k| ws.disc[k]).map_or(-1, |k| k as i64);
+            println!(
+                "disc_top {i} {low} {top} {}",
+                ws.disc.iter().filter(|&&d| d).count()
+            );
+        }
         plant.step(step.command.map(|u| u.map(|v| v as f64)));
     }
     if let Some((i, w)) = work.iter().enumerate().max_by_key(|(_, w)| **w) {

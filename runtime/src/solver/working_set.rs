@@ -35,14 +35,26 @@ impl<const N: usize> WorkingSet<N> {
         Self::default()
     }
 
-    /// The set one sample later: stage k takes stage k + 1's choice, the last stage keeps its
-    /// own (the plan's tail is held, as the shifted plan is).
+    /// The set one sample later: stage k takes stage k + 1's choice, and each row of the new
+    /// last stage continues its pattern over the last three: the choice of the stage before
+    /// where the row alternated (held, free, held or free, held, free: the pattern a limit
+    /// held every other stage shows, as an f32 solve holds the tilt rate along a saturated
+    /// arc), else the last stage's own (the plan's tail is held, as the shifted plan is).
     pub fn shifted(&self) -> Self {
         let mut out = *self;
         for ax in 0..AXES {
             out.side[ax].rotate_left(1);
             if N >= 2 {
                 out.side[ax][N - 1] = out.side[ax][N - 2];
+            }
+            if N >= 3 {
+                let s = &self.side[ax];
+                for r in 0..ROWS {
+                    let (a, b, c) = (s[N - 3][r], s[N - 2][r], s[N - 1][r]);
+                    if a == c && b != c {
+                        out.side[ax][N - 1][r] = b;
+                    }
+                }
             }
         }
         out.disc.rotate_left(1);
