@@ -143,4 +143,24 @@ mod tests {
         assert_ne!(w.fingerprint(), s.fingerprint());
         assert_eq!(w.distance(&s), 5);
     }
+
+    #[test]
+    fn shift_continues_an_alternating_tail() {
+        // Row 0 held every other stage up to the end (…, held, free, held): the new last
+        // stage is free; row 1 free, held, free: the new last stage holds it; row 2 held on
+        // the last two stages: held again; row 3 held only at the last stage: held again.
+        let mut w = WorkingSet::<6>::empty();
+        for k in [1, 3, 5] {
+            w.side[0][k][0] = 1;
+        }
+        w.side[1][4][1] = -1;
+        w.side[0][4][2] = 1;
+        w.side[0][5][2] = 1;
+        w.side[1][5][3] = 1;
+        let s = w.shifted();
+        assert_eq!(s.side[0].map(|st| st[0]), [1, 0, 1, 0, 1, 0]);
+        assert_eq!(s.side[1].map(|st| st[1]), [0, 0, 0, -1, 0, -1]);
+        assert_eq!(s.side[0][5][2], 1);
+        assert_eq!(s.side[1][5][3], 1);
+    }
 }
