@@ -229,16 +229,67 @@ fn an_exhausted_budget_still_gives_a_command_within_the_limits() {
     }
 }
 
+/// Whether the state `x` (both axes) holds every hard limit of `p` to `tol`: each box row
+/// (displacement, velocity, acceleration, tilt, braking tilt, tilt rate) and the braking disc.
+fn within_limits(p: &Problem<'_, f64>, x: &[[f64; 6]; 2], tol: f64) -> bool {
+    use mca_runtime::problem::Row;
+    let value = |x: &[f64; 6], r: usize| {
+        let spec = &p.rows[r];
+        let o = 3 * spec.chain.index();
+        spec.c[0] * x[o] + spec.c[1] * x[o + 1] + spec.c[2] * x[o + 2]
+    };
+    let disc = Row::SBrk as usize;
+    let boxes = (0..p.rows.len()).filter(|&r| r != disc);
+    boxes
+        .clone()
+        .all(|r| x.iter().all(|x| value(x, r).abs() <= p.rows[r].bound + tol))
+        && value(&x[0], disc).hypot(value(&x[1], disc)) <= p.rows[disc].bound + tol
+}
+
 #[test]
-fn non_finite_input_is_numerical_trouble_with_a_finite_command() {
-    let problem = mca::generated::problem("benchmark", 25).unwrap();
-    let mut solver = Solver::<f64, 25>::new(problem, Settings::default()).unwrap();
-    let refs = References::<f64, 25>::default();
-    let mut x0 = [[0.0; 6]; 2];
-    x0[1][2] = f64::NAN;
-    let out = solver.step(&x0, &refs);
+fn non_finite_input_returns_to_neutral_within_the_limits_and_recovers() {
+    // The platform displaced, tilted and moving; then references that are not finite for
+    // 10 s, and for the last second of them a measurement that is not finite either (the
+    // solver then steps on its own model). Every step is `numerical_trouble` with a command
+    // that keeps every limit, and the platform comes to rest at the centre (the return's τ
+    // is 0.5 s); with good input again the step is solved.
+    let t = tuning();
+    let problem = mca::generated::problem("fs", 40).unwrap();
+    let mut solver = Solver::<f64, 40>::new(problem, Settings::default()).unwrap();
+    let chain = mca_runtime::Chain::new(t.dt);
+    let mut x = [
+        [0.15, 0.04, 0.05, 0.05, 0.02, 0.0],
+        [-0.1, -0.03, -0.04, -0.04, -0.01, 0.0],
+    ];
+    assert!(within_limits(&problem, &x, 0.0), "the start is inside");
+    let mut bad = References::<f64, 40>::default();
+    bad.f[0][7] = f64::NAN;
+    for i in 0..1000 {
+        let measured = if i >= 900 { [[f64::NAN; 6]; 2] } else { x };
+        let out = solver.step(&measured, &bad);
+        assert_eq!(out.status, StepStatus::NumericalTrouble, "step {i}");
+        for ax in 0..2 {
+            let c = |o: usize, u: f64| {
+                let s = mca_runtime::ChainState::from_array([x[ax][o], x[ax][o + 1], x[ax][o + 2]]);
+                chain.step(s, u)
+            };
+            let (tr, ti) = (c(0, out.command[ax][0]), c(3, out.command[ax][1]));
+            x[ax] = [tr.p, tr.v, tr.a, ti.p, ti.v, ti.a];
+        }
+        assert!(within_limits(&problem, &x, 1e-9), "step {i}: {x:?}");
+    }
+    println!("after the fault: {x:?}");
+    assert!(
+        x.iter().flatten().all(|v| v.abs() < 1e-4),
+        "at rest at the centre: {x:?}"
+    );
+    let out = solver.step(&x, &References::default());
+    assert_eq!(out.status, StepStatus::Solved);
+    // Without a state to start from (a cold solver), zero jerk.
+    let mut cold = Solver::<f64, 40>::new(problem, Settings::default()).unwrap();
+    let out = cold.step(&[[f64::NAN; 6]; 2], &References::default());
     assert_eq!(out.status, StepStatus::NumericalTrouble);
-    assert!(out.command.iter().flatten().all(|v| v.is_finite()));
+    assert_eq!(out.command, [[0.0; 2]; 2]);
 }
 
 #[test]

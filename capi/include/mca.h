@@ -118,8 +118,9 @@ enum McaStepStatus
    */
   MCA_STEP_STATUS_INFEASIBLE = 5,
   /**
-   * A non-finite state or reference, or an invalid call: zero jerk limited to the next
-   * state's limits where the state is known; the next step starts cold.
+   * A non-finite state or reference: a return to neutral (the step's plan on the cue of a
+   * return to rest, within every limit; zero jerk with no state to start from); or an
+   * invalid call: zero jerk. The first step with good input starts cold.
    */
   MCA_STEP_STATUS_NUMERICAL_TROUBLE = 6,
 };

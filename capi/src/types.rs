@@ -65,8 +65,9 @@ pub enum McaStepStatus {
     IterationCap = 4,
     /// Even the next state cannot be kept within every limit: the closest command.
     Infeasible = 5,
-    /// A non-finite state or reference, or an invalid call: zero jerk limited to the next
-    /// state's limits where the state is known; the next step starts cold.
+    /// A non-finite state or reference: a return to neutral (the step's plan on the cue of a
+    /// return to rest, within every limit; zero jerk with no state to start from); or an
+    /// invalid call: zero jerk. The first step with good input starts cold.
     NumericalTrouble = 6,
 }
 

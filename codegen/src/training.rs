@@ -132,6 +132,8 @@ fn events(rng: &mut Rng, n: usize, dt: f64, lo: f64, hi: f64) -> Vec<f64> {
 }
 
 /// A sum of three sines of random frequency (0.05–0.8 Hz), amplitude and phase.
+// The phase is drawn from [0, 6.28), not [0, 2π): the checked-in tables were trained on it.
+#[allow(clippy::approx_constant)]
 fn multisine(rng: &mut Rng, n: usize, dt: f64, amp: f64) -> Vec<f64> {
     let parts: Vec<(f64, f64, f64)> = (0..3)
         .map(|_| {

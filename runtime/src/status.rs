@@ -29,9 +29,11 @@ pub enum StepStatus {
     /// command is the one that comes closest (each input at the middle of what its limits
     /// allow where they cannot all hold).
     Infeasible,
-    /// The input (state or references) was not finite: the command is zero jerk limited to
-    /// the next state's limits (zero jerk if the state itself is not finite), and the next
-    /// step starts cold.
+    /// The input (state or references) was not finite: the command returns to neutral, the
+    /// step's plan on the cue of a return to rest at the centre, from the measured state or,
+    /// where the measurement is not finite, from the state the last command led to by the
+    /// model, so it holds every limit as a solved step does (zero jerk with no state at all:
+    /// a cold solver); the first step with good input starts cold.
     NumericalTrouble,
 }
 

@@ -292,7 +292,7 @@ pub(crate) struct ServeArgs {
     #[arg(long, default_value_t = 0.5)]
     pub(crate) resume_s: f64,
     /// Time constant of the return to neutral on input loss and at shutdown, s.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = mca_runtime::solver::neutral::RETURN_TIME_S)]
     pub(crate) return_time_s: f64,
     /// Axes whose input sign is reversed, comma-separated: long, lat.
     #[arg(long, value_delimiter = ',')]

@@ -58,7 +58,8 @@ pub struct LiveSettings {
     /// input), s; 0 switches at once. Default 0.5.
     pub resume_s: f64,
     /// Time constant τ of the return to neutral, s (a triple pole at −1/τ per chain; the
-    /// MPC's limits bound it further). Default 0.5.
+    /// MPC's limits bound it further). Default [`mca_runtime::solver::neutral::RETURN_TIME_S`]
+    /// (0.5), the runtime's own after a non-finite input.
     pub return_time_s: f64,
     /// How samples are brought onto the clock. Default [`Resample::Hold`].
     pub resample: Resample,
@@ -76,7 +77,7 @@ impl Default for LiveSettings {
         Self {
             watchdog_s: 0.1,
             resume_s: 0.5,
-            return_time_s: 0.5,
+            return_time_s: mca_runtime::solver::neutral::RETURN_TIME_S,
             resample: Resample::Hold,
             neutral: NeutralTolerance::default(),
             shutdown_timeout_s: 30.0,

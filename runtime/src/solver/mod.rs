@@ -33,6 +33,7 @@ pub mod disc_linearization;
 pub mod equality_lq;
 mod fallback;
 pub mod kkt;
+pub mod neutral;
 pub mod plan;
 pub mod safe_command;
 mod settings;
@@ -97,7 +98,8 @@ pub enum Path {
     /// last step's plan, shifted by one sample and checked from the measured state
     /// ([`shifted_plan`]), does, and is applied.
     ShiftedPlan,
-    /// The input was not finite.
+    /// The input was not finite: the step returned to neutral (the cue of a return to rest,
+    /// solved from the measured or the model's state).
     Fault,
 }
 
@@ -190,6 +192,12 @@ pub struct Solver<'a, T, const N: usize> {
     last_command: [[T; NU]; AXES],
     /// The inputs of the plan the last step applied (for this step's shifted plan).
     last_inputs: LastInputs<T, N>,
+    /// Where the last step's command takes the platform by the model (`A x₀ + B u`): the
+    /// state a step whose measurement is not finite returns to neutral from.
+    predicted: Option<[[T; NX]; AXES]>,
+    /// Whether the last step's input was not finite (its working set is then the neutral
+    /// cue's, and the next step with good input starts cold).
+    in_fault: bool,
 }
 
 impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
@@ -217,6 +225,8 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             source: Source::Last,
             last_command: [[T::ZERO; NU]; AXES],
             last_inputs: LastInputs::default(),
+            predicted: None,
+            in_fault: false,
         })
     }
 
@@ -269,6 +279,13 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
 
     /// Forgets the warm start: the next step starts cold.
     pub fn reset(&mut self) {
+        self.start_cold();
+        self.predicted = None;
+        self.in_fault = false;
+    }
+
+    /// Drops the working set and plan the next step would start from.
+    fn start_cold(&mut self) {
         self.planned = false;
         self.accepted = false;
         self.before = None;
@@ -277,14 +294,23 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
 
     /// One step. Never panics, never allocates.
     pub fn step(&mut self, x0: &[[T; NX]; AXES], refs: &References<T, N>) -> StepOutput<T> {
-        let mut stats = StepStats::default();
         let finite = x0.iter().flatten().all(|v| v.is_finite())
             && [&refs.f, &refs.a, &refs.g]
                 .iter()
                 .all(|r| r.iter().flatten().all(|v| v.is_finite()));
         if !finite {
-            return self.fault(x0, stats);
+            return self.fault(x0);
         }
+        if core::mem::replace(&mut self.in_fault, false) {
+            // The working set is the neutral cue's: start this cue cold.
+            self.start_cold();
+        }
+        self.solve_step(x0, refs)
+    }
+
+    /// One step on finite input (the work of [`Self::step`]).
+    fn solve_step(&mut self, x0: &[[T; NX]; AXES], refs: &References<T, N>) -> StepOutput<T> {
+        let mut stats = StepStats::default();
         // The step's data lives on the stack so that the solver's workspace can be borrowed
         // mutably beside it.
         let (problem, tracking) = (self.p, self.tracking);
@@ -351,6 +377,9 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         let (command, feasible) =
             safe_command::limit(&self.p, x0, first, self.settings.soft_tilt_rate);
         self.last_command = command;
+        self.predicted = Some(core::array::from_fn(|ax| {
+            self.chain.step::<NX, NU>(&x0[ax], &command[ax])
+        }));
         // A plan that holds every limit over the horizon: the optimum or a suboptimal one.
         let holds = matches!(status, StepStatus::Solved | StepStatus::Suboptimal) && feasible;
         self.last_inputs.keep(&u, command, holds);
@@ -538,32 +567,5 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         self.accepted = true;
         self.source = Source::Last;
         StepStatus::Solved
-    }
-
-    /// Non-finite input: the last command's continuation limited to the limits (zero jerk
-    /// where the state itself is not finite), and the next step starts cold.
-    fn fault(&mut self, x0: &[[T; NX]; AXES], mut stats: StepStats) -> StepOutput<T> {
-        stats.path = Path::Fault;
-        self.last_inputs.forget();
-        self.planned = false;
-        self.accepted = false;
-        self.before = None;
-        let finite_state = x0.iter().flatten().all(|v| v.is_finite());
-        let command = if finite_state {
-            safe_command::limit(
-                &self.p,
-                x0,
-                [[T::ZERO; NU]; AXES],
-                self.settings.soft_tilt_rate,
-            )
-            .0
-        } else {
-            [[T::ZERO; NU]; AXES]
-        };
-        StepOutput {
-            command,
-            status: StepStatus::NumericalTrouble,
-            stats,
-        }
     }
 }
