@@ -239,10 +239,8 @@ fn within_limits(p: &Problem<'_, f64>, x: &[[f64; 6]; 2], tol: f64) -> bool {
         spec.c[0] * x[o] + spec.c[1] * x[o + 1] + spec.c[2] * x[o + 2]
     };
     let disc = Row::SBrk as usize;
-    let boxes = (0..p.rows.len()).filter(|&r| r != disc);
-    boxes
-        .clone()
-        .all(|r| x.iter().all(|x| value(x, r).abs() <= p.rows[r].bound + tol))
+    let mut boxes = (0..p.rows.len()).filter(|&r| r != disc);
+    boxes.all(|r| x.iter().all(|x| value(x, r).abs() <= p.rows[r].bound + tol))
         && value(&x[0], disc).hypot(value(&x[1], disc)) <= p.rows[disc].bound + tol
 }
 

@@ -5,9 +5,10 @@
 //! `−p = −1/τ`, and the MPC tracks that motion as its cue: `â_k = a_k`, `Ĝ_k = g θ_k`,
 //! `f̂_k = â_k + Ĝ_k`. The MPC keeps every limit on the way; the poles set how fast it goes.
 
+use super::dense::ChainModel;
 use super::{Path, References, Solver, StepOutput, StepStats};
 use crate::model::GRAVITY;
-use crate::problem::{Problem, AXES, NU, NX};
+use crate::problem::{AXES, NU, NX};
 use crate::real::Real;
 use crate::status::StepStatus;
 
@@ -16,9 +17,9 @@ use crate::status::StepStatus;
 pub const RETURN_TIME_S: f64 = 0.5;
 
 /// The references of a return to neutral from `x0` over the horizon, with time constant
-/// `tau` (s).
+/// `tau` (s), on the problem's chain model.
 pub fn return_to_neutral<T: Real, const N: usize>(
-    p: &Problem<'_, T>,
+    chain: &ChainModel<T>,
     x0: &[[T; NX]; AXES],
     tau: T,
 ) -> References<T, N> {
@@ -28,10 +29,9 @@ pub fn return_to_neutral<T: Real, const N: usize>(
         T::of(3.0) * rate * rate,
         T::of(3.0) * rate,
     ];
-    let (a, b) = (&p.chain_a, &p.chain_b);
     let step = |x: [T; 3]| -> [T; 3] {
         let u = -(gain[0] * x[0] + gain[1] * x[1] + gain[2] * x[2]);
-        core::array::from_fn(|i| a[i][0] * x[0] + a[i][1] * x[1] + a[i][2] * x[2] + b[i] * u)
+        chain.step::<3, 1>(&x, &[u])
     };
     let mut refs = References::default();
     for ax in 0..AXES {
@@ -70,7 +70,7 @@ impl<T: Real, const N: usize> Solver<'_, T, N> {
         }
         let (command, mut stats) = match start {
             Some(x) => {
-                let cue = return_to_neutral(&self.p, &x, T::of(RETURN_TIME_S));
+                let cue = return_to_neutral(&self.chain, &x, T::of(RETURN_TIME_S));
                 let out = self.solve_step(&x, &cue);
                 (out.command, out.stats)
             }
