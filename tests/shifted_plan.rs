@@ -9,7 +9,7 @@ use mca_runtime::problem::{Problem, Row, AXES, NU, NX};
 use mca_runtime::solver::dense::ChainModel;
 use mca_runtime::solver::plan::Plan;
 use mca_runtime::solver::shifted_plan::LastInputs;
-use mca_runtime::solver::stage_problem::{tracking_hessian, washout_weights, StageProblem};
+use mca_runtime::solver::stage_problem::{washout_weights, StageProblem, TrackingTerms};
 use mca_runtime::solver::{Path, References, Settings, Solver};
 use mca_runtime::StepStatus;
 
@@ -151,7 +151,7 @@ fn a_solved_plan_shifted_is_its_own_prediction_and_a_plan_that_crosses_a_limit_i
         a: p.chain_a,
         b: p.chain_b,
     };
-    let tracking = tracking_hessian(&p);
+    let tracking = TrackingTerms::of(&p);
     // Step 700 of the slalom, mid-manoeuvre.
     let run = closed_loop(u32::MAX, 703);
     let (status, _, _, u) = run[700];

@@ -13,7 +13,7 @@ use crate::data::ProblemData;
 use crate::filter::complementary_split;
 use crate::tuning::Tuning;
 use mca_runtime::problem::{AXES, NX};
-use mca_runtime::solver::stage_problem::{tracking_hessian, washout_weights, StageProblem};
+use mca_runtime::solver::stage_problem::{washout_weights, StageProblem, TrackingTerms};
 use mca_runtime::solver::working_set::WorkingSet;
 use mca_runtime::solver::{References, Settings, Solver};
 use mca_runtime::table::{self, FEATURES};
@@ -240,7 +240,7 @@ pub fn samples<const N: usize>(
     };
     let mut solver = Box::new(solver);
     let mut refs = Box::new(References::<f64, N>::default());
-    let tracking = tracking_hessian(&problem);
+    let tracking = TrackingTerms::of(&problem);
     let dt = tuning.dt;
     let chain = mca_runtime::Chain::new(dt);
     let mut out = Vec::new();

@@ -52,7 +52,7 @@ use dense::ChainModel;
 use disc_linearization::DiscLinearization;
 use plan::{Plan, PlanSolver};
 use shifted_plan::LastInputs;
-use stage_problem::{tracking_hessian, washout_weights, StageProblem};
+use stage_problem::{washout_weights, StageProblem, TrackingTerms};
 use working_set::WorkingSet;
 
 pub use settings::{Mode, Settings, TableUse};
@@ -171,7 +171,7 @@ pub struct Solver<'a, T, const N: usize> {
     settings: Settings<T>,
     table: Option<Table<'a, T>>,
     chain: ChainModel<T>,
-    tracking: [[T; NX]; NX],
+    tracking: TrackingTerms<T>,
     refinement: Refinement<T, N>,
     admm: Admm<'a, T, N>,
     /// The working set (and disc linearisation) the next step shifts: this step's optimal
@@ -213,7 +213,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             settings,
             table: None,
             chain,
-            tracking: tracking_hessian(&problem),
+            tracking: TrackingTerms::of(&problem),
             refinement: Refinement::new(PlanSolver::new(chain, settings.elimination)),
             admm: Admm::new(problem, settings.admm, settings.soft_tilt_rate),
             ws: WorkingSet::empty(),

@@ -11,7 +11,7 @@
 //! with the weights as the generator stores them (already times 2/N) and the washout
 //! weights of this step, evaluated once from the measured state.
 
-use crate::problem::{Problem, Row, Target, AXES, NU, NX, ROWS};
+use crate::problem::{Problem, Row, Target, AXES, NU, NX, OUTPUTS, ROWS};
 use crate::real::Real;
 use crate::solver::References;
 
@@ -34,21 +34,96 @@ pub struct StageProblem<'s, 'p, T, const N: usize> {
     pub washout: [(T, T); AXES],
     /// Whether the tilt-rate bound is soft.
     pub soft: bool,
-    /// `Σ_o W_o c_o c_oᵀ`, the tracking Hessian of one stage.
-    pub tracking: &'s [[T; NX]; NX],
+    /// The tracking terms of the stage cost ([`TrackingTerms::of`] the problem).
+    pub tracking: &'s TrackingTerms<T>,
 }
 
-/// `Σ_o W_o c_o c_oᵀ` of a problem.
-pub fn tracking_hessian<T: Real>(p: &Problem<'_, T>) -> [[T; NX]; NX] {
-    let mut t = [[T::ZERO; NX]; NX];
-    for o in &p.outputs {
-        for i in 0..NX {
-            for j in 0..NX {
-                t[i][j] += o.weight * o.c[i] * o.c[j];
+/// One tracked output with a nonzero weight, its functional `c` kept as its nonzero entries.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SparseOutput<T> {
+    /// `2 w / N`.
+    pub weight: T,
+    /// The reference followed.
+    pub target: Target,
+    /// The state indices where `c` is nonzero (first `len`).
+    pub index: [u8; NX],
+    /// `c` at those indices.
+    pub c: [T; NX],
+    /// How many there are.
+    pub len: usize,
+}
+
+/// The tracking part of the stage cost, `½ Σ_o W_o (c_o·x − r_o)²`, in the sparse form the
+/// stage loops read: the functionals have one or two nonzero entries of six (a
+/// specific force is `a + g θ`), so dense loops over them were mostly multiplications by
+/// zero. Terms dropped are exact zeros, so every sum is the dense one bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackingTerms<T> {
+    /// The outputs with a nonzero weight (first `outputs`).
+    pub output: [SparseOutput<T>; OUTPUTS],
+    /// How many there are.
+    pub outputs: usize,
+    /// The nonzero entries `(i, j, H_ij)` of the Hessian `H = Σ_o W_o c_o c_oᵀ`, row by row
+    /// (first `entries`).
+    pub hessian: [(u8, u8, T); NX * NX],
+    /// How many there are.
+    pub entries: usize,
+}
+
+impl<T: Real> TrackingTerms<T> {
+    /// The terms of a problem.
+    pub fn of(p: &Problem<'_, T>) -> Self {
+        let mut terms = Self {
+            output: [SparseOutput {
+                weight: T::ZERO,
+                target: Target::F,
+                index: [0; NX],
+                c: [T::ZERO; NX],
+                len: 0,
+            }; OUTPUTS],
+            outputs: 0,
+            hessian: [(0, 0, T::ZERO); NX * NX],
+            entries: 0,
+        };
+        let mut h = [[T::ZERO; NX]; NX];
+        for o in p.outputs.iter().filter(|o| o.weight != T::ZERO) {
+            let s = &mut terms.output[terms.outputs];
+            (s.weight, s.target) = (o.weight, o.target);
+            for (i, &ci) in o.c.iter().enumerate().filter(|(_, c)| **c != T::ZERO) {
+                (s.index[s.len], s.c[s.len]) = (i as u8, ci);
+                s.len += 1;
+            }
+            terms.outputs += 1;
+            for (hi, &ci) in h.iter_mut().zip(&o.c) {
+                for (hij, &cj) in hi.iter_mut().zip(&o.c) {
+                    *hij += o.weight * ci * cj;
+                }
             }
         }
+        for (i, row) in h.iter().enumerate() {
+            for (j, &v) in row.iter().enumerate().filter(|(_, v)| **v != T::ZERO) {
+                terms.hessian[terms.entries] = (i as u8, j as u8, v);
+                terms.entries += 1;
+            }
+        }
+        terms
     }
-    t
+
+    /// The outputs with a nonzero weight.
+    pub fn outputs(&self) -> &[SparseOutput<T>] {
+        &self.output[..self.outputs]
+    }
+}
+
+impl<T: Real> SparseOutput<T> {
+    /// `c·x`.
+    fn value(&self, x: &[T; NX]) -> T {
+        let mut v = T::ZERO;
+        for (&i, &c) in self.index.iter().zip(&self.c).take(self.len) {
+            v += c * x[i as usize];
+        }
+        v
+    }
 }
 
 /// The washout weights `(2/N·w_s, 2/N·w_θ)` per axis at the measured state.
@@ -99,12 +174,9 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
         q: &mut [[T; S]; S],
         l: &mut [T; S],
     ) {
-        // Dense loops without tests for zeros: adding a zero changes nothing, and branch-free
-        // loops are the faster ones at these sizes.
-        for (qi, ti) in q[o..o + NX].iter_mut().zip(self.tracking.iter()) {
-            for (qij, tij) in qi[o..o + NX].iter_mut().zip(ti) {
-                *qij += *tij;
-            }
+        let t = self.tracking;
+        for &(i, j, h) in &t.hessian[..t.entries] {
+            q[o + i as usize][o + j as usize] += h;
         }
         let (w_s, w_t) = self.washout[ax];
         q[o][o] += w_s;
@@ -130,10 +202,10 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
         o: usize,
         l: &mut [T; S],
     ) {
-        for out in self.p.outputs.iter().filter(|o| o.weight != T::ZERO) {
+        for out in self.tracking.outputs() {
             let wr = out.weight * self.reference(ax, out.target, k);
-            for (li, ci) in l[o..o + NX].iter_mut().zip(&out.c) {
-                *li -= wr * *ci;
+            for (&i, &c) in out.index.iter().zip(&out.c).take(out.len) {
+                l[o + i as usize] -= wr * c;
             }
         }
         if self.soft && soft_side != 0 {
@@ -161,18 +233,18 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
     ) -> ([T; NX], [T; NX]) {
         let mut g = [T::ZERO; NX];
         let mut m = [T::ZERO; NX];
-        for out in self.p.outputs.iter().filter(|o| o.weight != T::ZERO) {
-            let c = &out.c;
+        for out in self.tracking.outputs() {
+            let entries = || out.index.iter().zip(&out.c).take(out.len);
             let mut cx_abs = T::ZERO;
-            for i in 0..NX {
-                cx_abs += (c[i] * x[i]).abs();
+            for (&i, &c) in entries() {
+                cx_abs += (c * x[i as usize]).abs();
             }
             let r = self.reference(ax, out.target, k);
-            let we = out.weight * (dot6(c, x) - r);
+            let we = out.weight * (out.value(x) - r);
             let we_abs = (out.weight * (cx_abs + r.abs())).abs();
-            for i in 0..NX {
-                g[i] += we * c[i];
-                m[i] += we_abs * c[i].abs();
+            for (&i, &c) in entries() {
+                g[i as usize] += we * c;
+                m[i as usize] += we_abs * c.abs();
             }
         }
         let (w_s, w_t) = self.washout[ax];
@@ -206,8 +278,8 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
             let (w_s, w_t) = self.washout[ax];
             for k in 0..N {
                 let xk = &x[ax][k];
-                for out in &self.p.outputs {
-                    let e = dot6(&out.c, xk) - self.reference(ax, out.target, k);
+                for out in self.tracking.outputs() {
+                    let e = out.value(xk) - self.reference(ax, out.target, k);
                     j += half * out.weight * e * e;
                 }
                 j += half * (w_s * xk[0] * xk[0] + w_t * xk[3] * xk[3]);
