@@ -20,10 +20,7 @@ impl<T: Real, const N: usize> Solver<'_, T, N> {
         self.admm.prepare(sp.x0, sp.washout, sp.refs);
         match (self.settings.mode, self.planned) {
             (Mode::Hybrid, _) if stats.refine.solves > 0 => {
-                let plan = match self.refinement.best() {
-                    Some((best, _)) => best,
-                    None => self.refinement.last(),
-                };
+                let plan = self.refinement.best().unwrap_or(self.refinement.last());
                 let plan = *plan;
                 self.admm.start_from(&plan);
             }

@@ -262,9 +262,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
     }
 
     fn best_plan(&self) -> &Plan<T, N> {
-        self.refinement
-            .best()
-            .map_or(self.refinement.last(), |(plan, _)| plan)
+        self.refinement.best().unwrap_or(self.refinement.last())
     }
 
     /// The last step's working set (the optimal one where the step was solved exactly).

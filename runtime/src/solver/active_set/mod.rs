@@ -102,7 +102,9 @@ pub struct Refinement<T, const N: usize> {
     pub solver: PlanSolver<T, N>,
     plans: [Plan<T, N>; 3],
     current: usize,
-    best: Option<(usize, T)>,
+    /// The buffer of the best feasible plan of this step, and its objective once needed
+    /// (only a second feasible plan needs it: most steps have one).
+    best: Option<(usize, Option<T>)>,
     /// The KKT residuals of the current plan.
     pub kkt: Kkt<T>,
     history: [u64; HISTORY],
@@ -163,9 +165,28 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         &self.plans[self.current]
     }
 
-    /// The best feasible plan of this step and its objective, if any.
-    pub fn best(&self) -> Option<(&Plan<T, N>, T)> {
-        self.best.map(|(i, j)| (&self.plans[i], j))
+    /// The best feasible plan of this step, if any.
+    pub fn best(&self) -> Option<&Plan<T, N>> {
+        self.best.map(|(i, _)| &self.plans[i])
+    }
+
+    /// Makes the feasible plan in buffer `slot` the step's best if it is the first or costs
+    /// less than the best so far; true if it does.
+    fn offer_best(&mut self, sp: &StageProblem<'_, '_, T, N>, slot: usize) -> bool {
+        let objective = |i: usize| sp.objective(&self.plans[i].u, &self.plans[i].x);
+        let Some((b, jb)) = self.best else {
+            self.best = Some((slot, None));
+            return true;
+        };
+        let jb = jb.unwrap_or_else(|| objective(b));
+        let j = objective(slot);
+        let better = j < jb;
+        self.best = Some(if better {
+            (slot, Some(j))
+        } else {
+            (b, Some(jb))
+        });
+        better
     }
 
     /// Offers the plan `fill` writes into a free buffer (given the current plan if it is this
@@ -182,13 +203,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         if !fill(plan, fresh.then_some(current)) {
             return false;
         }
-        let plan = &self.plans[slot];
-        let j = sp.objective(&plan.u, &plan.x);
-        let better = self.best.is_none_or(|(_, b)| j < b);
-        if better {
-            self.best = Some((slot, j));
-        }
-        better
+        self.offer_best(sp, slot)
     }
 
     /// A buffer that is neither the current plan nor the best one.
@@ -214,10 +229,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         // Every plan checked becomes the current one, or is blended into it.
         self.fresh = true;
         if kkt.feasible(tol) {
-            let j = sp.objective(&plan.u, &plan.x);
-            if self.best.is_none_or(|(_, b)| j < b) {
-                self.best = Some((slot, j));
-            }
+            self.offer_best(sp, slot);
         }
         kkt
     }
