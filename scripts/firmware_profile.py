@@ -6,8 +6,10 @@ through a FIFO: the log of one run is several GB), counts every instruction each
 block holds, and prints the functions of the ELF by instructions executed; then the call
 sites of the library's memory copies and clears (`__aeabi_memcpy*`, `memclr*`, `memmove`),
 each with the source line (innermost frame of the runtime or the firmware) that made it.
+With --lines, also the source lines by instructions executed (each instruction counted at
+the innermost inlined frame of the runtime or the firmware).
 
-Usage: firmware_profile.py ELF [TOP]
+Usage: firmware_profile.py ELF [TOP] [--lines]
 """
 import bisect
 import collections
@@ -17,6 +19,7 @@ import sys
 
 elf = sys.argv[1]
 top = int(sys.argv[2]) if len(sys.argv) > 2 else 25
+lines = "--lines" in sys.argv[3:]
 
 # Function ranges of the ELF (Thumb addresses with the low bit cleared).
 symbols = []
@@ -111,3 +114,29 @@ for site in sites:
             where = ours[0] if ours else (frames[0] if frames else "?")
             break
     print(f"{by_site[site]:12d} {100 * by_site[site] / total:5.1f} %  {where}  ({function(site)})")
+
+if lines:
+    per_insn = collections.Counter()
+    for pc, n in executed.items():
+        for a in blocks.get(pc, [pc]):
+            per_insn[a] += n
+    addrs = sorted(per_insn)
+    out = subprocess.run(["arm-none-eabi-addr2line", "-a", "-i", "-e", elf]
+                         + [hex(a) for a in addrs], capture_output=True, text=True).stdout
+    frames = collections.defaultdict(list)
+    at = None
+    for line in out.splitlines():
+        if line.startswith("0x"):
+            at = int(line, 16)
+        else:
+            frames[at].append(line)
+    per_line = collections.Counter()
+    for a, n in per_insn.items():
+        fr = frames.get(a, [])
+        ours = [f.split("/src/", 1)[-1] for f in fr
+                if "/runtime/src/" in f or "/firmware/src/" in f]
+        where = ours[0] if ours else (fr[0] if fr else "?")
+        per_line[re.sub(r" \(discriminator \d+\)", "", where)] += n
+    print("\nsource lines by instructions executed")
+    for where, n in per_line.most_common(top):
+        print(f"{n:12d} {100 * n / total:5.1f} %  {where}")
