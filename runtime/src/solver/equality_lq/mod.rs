@@ -425,9 +425,17 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         let mut eta = [T::ZERO; P];
         for k in 0..N {
             let st = &self.stages[k];
+            let (q, r) = (st.pivots, st.remainders);
+            // Element by element over the fixed length, not as copies of runtime length:
+            // those are library `memcpy` calls on a Cortex-M4, dearer than the few entries.
             let mut fin = [T::ZERO; P];
-            fin[..st.pivots].copy_from_slice(&self.pivot_nu[k][..st.pivots]);
-            fin[st.pivots..st.pivots + st.remainders].copy_from_slice(&eta[..st.remainders]);
+            for (i, f) in fin.iter_mut().enumerate() {
+                if i < q {
+                    *f = self.pivot_nu[k][i.min(M - 1)];
+                } else if i < q + r {
+                    *f = eta[i - q];
+                }
+            }
             let mut comb = [T::ZERO; P];
             for (j, fj) in fin.iter().enumerate().take(st.pivots + st.remainders) {
                 let row = &st.coef[st.order[j]];
@@ -435,10 +443,15 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
                     *ci += row[i] * *fj;
                 }
             }
-            self.mu[k] = [T::ZERO; P];
-            self.mu[k][..st.originals].copy_from_slice(&comb[..st.originals]);
-            eta = [T::ZERO; P];
-            eta[..st.carried].copy_from_slice(&comb[st.originals..st.originals + st.carried]);
+            let (originals, carried) = (st.originals, st.carried);
+            for (i, (m, e)) in self.mu[k].iter_mut().zip(eta.iter_mut()).enumerate() {
+                *m = if i < originals { comb[i] } else { T::ZERO };
+                *e = if i < carried {
+                    comb[(originals + i).min(P - 1)]
+                } else {
+                    T::ZERO
+                };
+            }
         }
         if !self.mu.iter().flatten().all(|v| v.is_finite()) {
             return Err(LqError::NonFinite);
