@@ -86,43 +86,27 @@ impl<T: Real> ChainModel<T> {
 
 impl<T: Real> ChainModel<T> {
     /// The upper triangle (j ≥ i) of `Aᵀ P A` into `out`, for any `P`; its lower triangle is
-    /// left as it was. Formed a chain's three rows at a time and, in them, a chain's three
-    /// columns at a time: no S×S temporary, and no columns of `P A` left of the diagonal
-    /// block, which the upper triangle does not read.
+    /// left as it was. The rows of `P A` are formed a chain (three rows) at a time, so no
+    /// S×S temporary is built and copied.
     #[inline]
     pub fn at_p_a_upper_into<const S: usize>(&self, p: &[[T; S]; S], out: &mut [[T; S]; S]) {
         let a = &self.a;
         for c in 0..S / 3 {
             let o = 3 * c;
-            for q in (o..S).step_by(3) {
-                // Columns q..q+3 of rows o..o+3 of P A.
-                let x0 = self.phi_a_segment(&p[o], q);
-                let x1 = self.phi_a_segment(&p[o + 1], q);
-                let x2 = self.phi_a_segment(&p[o + 2], q);
-                // In the chain's own block, only its upper triangle.
-                let first = |row: usize| if q == o { row } else { 0 };
-                for l in first(0)..3 {
-                    out[o][q + l] = x0[l];
-                }
-                for l in first(1)..3 {
-                    out[o + 1][q + l] = a[0][1] * x0[l] + x1[l];
-                }
-                for l in first(2)..3 {
-                    out[o + 2][q + l] = a[0][2] * x0[l] + a[1][2] * x1[l] + x2[l];
-                }
+            let x0 = self.phi_a(&p[o]);
+            let x1 = self.phi_a(&p[o + 1]);
+            let x2 = self.phi_a(&p[o + 2]);
+            // The chain's own 3×3 block, then its three rows to the right together (one
+            // loop: no row copied on its own, which would be a `memcpy` call).
+            out[o][o] = x0[o];
+            out[o][o + 1] = x0[o + 1];
+            out[o + 1][o + 1] = a[0][1] * x0[o + 1] + x1[o + 1];
+            for j in o + 2..S {
+                out[o][j] = x0[j];
+                out[o + 1][j] = a[0][1] * x0[j] + x1[j];
+                out[o + 2][j] = a[0][2] * x0[j] + a[1][2] * x1[j] + x2[j];
             }
         }
-    }
-
-    /// Entries `q..q+3` (one chain's) of `φ A`, as [`Self::phi_a`] computes them.
-    #[inline(always)]
-    fn phi_a_segment<const S: usize>(&self, phi: &[T; S], q: usize) -> [T; 3] {
-        let a = &self.a;
-        [
-            phi[q],
-            phi[q] * a[0][1] + phi[q + 1],
-            phi[q] * a[0][2] + phi[q + 1] * a[1][2] + phi[q + 2],
-        ]
     }
 }
 
