@@ -179,8 +179,12 @@ pub struct Solver<'a, T, const N: usize> {
     ws: WorkingSet<N>,
     lin: DiscLinearization<T, N>,
     /// The held disc stages and linearisation accepted one step before `ws` and `lin`, if
-    /// that step came right before (what [`DiscLinearization::extrapolated`] turns from).
-    before: Option<([bool; N], DiscLinearization<T, N>)>,
+    /// that step came right before (what [`DiscLinearization::extrapolated`] turns from): an
+    /// index into `prior`.
+    before: Option<usize>,
+    /// Two buffers for `before`: a step writes the one `before` does not name, so that the
+    /// step's starting set is copied once, and only where the step before was accepted.
+    prior: [([bool; N], DiscLinearization<T, N>); 2],
     /// Whether this step accepted an optimal working set.
     accepted: bool,
     /// Whether this step left an unfinished refinement's working set in `ws`.
@@ -219,6 +223,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             ws: WorkingSet::empty(),
             lin: DiscLinearization::default(),
             before: None,
+            prior: [([false; N], DiscLinearization::default()); 2],
             accepted: false,
             kept_unfinished: false,
             planned: false,
@@ -331,7 +336,10 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         // What the next step extrapolates from, if this one accepts a working set.
         let consecutive = core::mem::replace(&mut self.accepted, false);
         self.kept_unfinished = false;
-        let previous = (self.ws.disc, self.lin);
+        let slot = self.before.map_or(0, |b| 1 - b);
+        if consecutive {
+            self.prior[slot] = (self.ws.disc, self.lin);
+        }
         let mut solved = None;
         if self.settings.mode == Mode::Hybrid {
             solved = self.candidates(&sp, &mut budget, &mut stats);
@@ -339,7 +347,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         if solved.is_none() {
             solved = self.admm_path(&sp, &mut budget, &mut stats);
         }
-        self.before = (self.accepted && consecutive).then_some(previous);
+        self.before = (self.accepted && consecutive).then_some(slot);
         let status = match solved {
             Some(status) => status,
             None => {
@@ -465,7 +473,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         if !self.planned {
             return (WorkingSet::empty(), DiscLinearization::default());
         }
-        let lin = match &self.before {
+        let lin = match self.before.map(|b| &self.prior[b]) {
             Some((held_before, before)) => {
                 let noise = self.settings.kkt.stationarity;
                 self.lin
