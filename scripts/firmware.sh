@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the firmware for the Cortex-M4F (thumbv7em-none-eabihf), runs it on QEMU's mps2-an386
 # with semihosting and -icount, and writes what it printed and its section sizes:
-#   target/firmware/output.txt   one line per step (commands, status, iterations, SysTick ticks)
+#   target/firmware/output.txt   one line per step (commands, status, iterations, SysTick ticks,
+#                                work units), unbudgeted (`step`) and budgeted (`budgeted`)
 #   target/firmware/size.txt     arm-none-eabi-size of the ELF
 # Installs what it needs (Rust target, qemu-system-arm, binutils-arm-none-eabi) if missing.
 # With MCA_FIRMWARE_SOLVERS set (a file written by mca_codegen::device::source, as the tests
@@ -35,4 +36,4 @@ timeout 600 qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic \
     -icount shift=0 -semihosting-config enable=on,target=native \
     -kernel "$elf" > "$out/output.txt"
 grep -q '^done$' "$out/output.txt"
-echo "firmware: $(grep -c '^step' "$out/output.txt") steps run on qemu mps2-an386; see $out/"
+echo "firmware: $(grep -cE '^(step|budgeted) ' "$out/output.txt") steps run on qemu mps2-an386; see $out/"

@@ -4,7 +4,9 @@
 //! generated from mca.toml (N = 25, 40; written by [`mca_codegen::device::source`] here), runs it on `qemu-system-arm -machine mps2-an386` and
 //! records what it printed. This test runs that script, replays the same loop
 //! ([`mca_runtime::demo`]) on the host in f32 with the same data, and compares every step;
-//! then it compares f32 with f64 on the host, and reports sizes and work per step.
+//! then it compares f32 with f64 on the host, and reports sizes and work per step. The
+//! firmware's N = 40 loop under its work budget is replayed and compared the same way, and
+//! every one of its steps must end within the firmware's instruction bound.
 //!
 //! Tolerances: the device and the host execute the same IEEE-754 single-precision operations
 //! (Rust does not contract to FMA, `sqrtf` is correctly rounded on both), so the commands must
@@ -18,6 +20,8 @@ use std::process::Command;
 
 #[derive(Debug, Clone, PartialEq)]
 struct Line {
+    /// Whether the step ran under the firmware's work budget.
+    budgeted: bool,
     n: usize,
     index: usize,
     command: [f64; 4],
@@ -28,16 +32,36 @@ struct Line {
     work: u32,
 }
 
-fn parse(text: &str) -> (Vec<Line>, f64, Vec<(usize, usize)>) {
+/// The firmware's work budget: units per step, the instructions a step may take and the
+/// instructions per unit it assumes.
+#[derive(Debug, Clone, Copy, Default)]
+struct DeviceBudget {
+    units: u32,
+    instructions: f64,
+    per_unit: f64,
+}
+
+/// What the firmware printed: its steps, instructions per SysTick tick, solver sizes per
+/// horizon and its work budget.
+struct Output {
+    lines: Vec<Line>,
+    per_tick: f64,
+    sizes: Vec<(usize, usize)>,
+    budget: DeviceBudget,
+}
+
+fn parse(text: &str) -> Output {
     let mut lines = Vec::new();
     let mut per_tick = f64::NAN;
     let mut sizes = Vec::new();
+    let mut budget = DeviceBudget::default();
     for l in text.lines() {
         let f: Vec<&str> = l.split_whitespace().collect();
         match f.first() {
-            Some(&"step") => {
+            Some(&tag @ ("step" | "budgeted")) => {
                 let num = |i: usize| f[i].parse::<f64>().unwrap();
                 lines.push(Line {
+                    budgeted: tag == "budgeted",
                     n: f[1].trim_start_matches("N=").parse().unwrap(),
                     index: f[2].parse().unwrap(),
                     command: [num(3), num(4), num(5), num(6)],
@@ -52,6 +76,13 @@ fn parse(text: &str) -> (Vec<Line>, f64, Vec<(usize, usize)>) {
                 let ticks: f64 = f[4].parse().unwrap();
                 per_tick = ins / ticks;
             }
+            Some(&"budget") => {
+                budget = DeviceBudget {
+                    units: f[3].parse().unwrap(),
+                    instructions: f[5].parse().unwrap(),
+                    per_unit: f[7].parse().unwrap(),
+                };
+            }
             Some(&"solver") => {
                 sizes.push((
                     f[1].trim_start_matches("N=").parse().unwrap(),
@@ -61,7 +92,12 @@ fn parse(text: &str) -> (Vec<Line>, f64, Vec<(usize, usize)>) {
             _ => {}
         }
     }
-    (lines, per_tick, sizes)
+    Output {
+        lines,
+        per_tick,
+        sizes,
+        budget,
+    }
 }
 
 fn cfg<T: mca_runtime::Real>() -> DemoConfig<T> {
@@ -73,10 +109,15 @@ fn cfg<T: mca_runtime::Real>() -> DemoConfig<T> {
     }
 }
 
-/// The host's run of the firmware's loop: commands and the specific-force error per step.
-fn host_f32<const N: usize>(data: &ProblemData) -> Vec<([f64; 4], f64)> {
+/// The host's run of the firmware's loop with a work budget of `work_budget` units:
+/// commands and the specific-force error per step.
+fn host_f32<const N: usize>(data: &ProblemData, work_budget: u32) -> Vec<([f64; 4], f64)> {
     let d32 = data.to_f32();
-    let mut solver = Box::new(Solver::<f32, N>::new(d32.problem(), Settings::default()).unwrap());
+    let settings = Settings {
+        work_budget,
+        ..Settings::default()
+    };
+    let mut solver = Box::new(Solver::<f32, N>::new(d32.problem(), settings).unwrap());
     let mut refs = Box::new(References::<f32, N>::default());
     let mut out = Vec::new();
     demo::run(
@@ -145,7 +186,12 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = run_firmware(root);
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/target/firmware");
-    let (lines, per_tick, sizes) = parse(&text);
+    let Output {
+        lines,
+        per_tick,
+        sizes,
+        budget,
+    } = parse(&text);
     assert!(
         (per_tick - 40.0).abs() < 1.0,
         "calibration: {per_tick} instructions per tick"
@@ -158,15 +204,15 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
     };
     let (d25, d40) = (data(25), data(40));
     let runs = [
-        (25, host_f32::<25>(&d25), host_f64::<25>(&d25)),
-        (40, host_f32::<40>(&d40), host_f64::<40>(&d40)),
+        (25, host_f32::<25>(&d25, u32::MAX), host_f64::<25>(&d25)),
+        (40, host_f32::<40>(&d40, u32::MAX), host_f64::<40>(&d40)),
     ];
     let size = std::fs::read_to_string(format!("{dir}/size.txt")).unwrap();
     println!("{size}");
     println!("| N | solver RAM (B) | iterations median / max | instructions per step median / max | instructions per work unit median / max | f32 vs f64 RMSE |");
     println!("| --- | --- | --- | --- | --- | --- |");
     for (n, f32_run, f64_run) in &runs {
-        let device: Vec<&Line> = lines.iter().filter(|l| l.n == *n).collect();
+        let device: Vec<&Line> = lines.iter().filter(|l| l.n == *n && !l.budgeted).collect();
         assert_eq!(device.len(), f32_run.len(), "N={n}: steps");
         let scale = f32_run
             .iter()
@@ -213,6 +259,11 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
             dearest_unit <= 1.25 * median_unit,
             "N={n}: a work unit cost {dearest_unit:.0} instructions, the median {median_unit:.0}"
         );
+        assert!(
+            dearest_unit <= budget.per_unit,
+            "N={n}: a work unit cost {dearest_unit:.0} instructions, more than the {} the firmware's budget assumes",
+            budget.per_unit
+        );
         let bytes = sizes.iter().find(|s| s.0 == *n).map_or(0, |s| s.1);
         println!(
             "| {n} | {bytes} | {} / {} | {:.0} / {:.0} | {:.0} / {:.0} | {r32:.5} vs {r64:.5} (device = host to {worst:.1e}) |",
@@ -224,4 +275,56 @@ fn firmware_on_qemu_matches_the_host_f32_run() {
             per_unit[per_unit.len() - 1],
         );
     }
+
+    // The N = 40 loop under the firmware's work budget: the host's budgeted f32 run step for
+    // step, and every step on time, with a plan that holds every limit (solved, or
+    // suboptimal where the budget ended the refinement).
+    let device: Vec<&Line> = lines.iter().filter(|l| l.budgeted).collect();
+    let host = host_f32::<40>(&d40, budget.units);
+    assert_eq!(device.len(), host.len(), "budgeted: steps");
+    let scale = host
+        .iter()
+        .flat_map(|r| r.0)
+        .fold(1e-6f64, |m, v| m.max(v.abs()));
+    let mut worst = 0.0f64;
+    for (d, h) in device.iter().zip(&host) {
+        assert!(
+            d.status == "solved" || d.status == "suboptimal",
+            "budgeted step {}: {}",
+            d.index,
+            d.status
+        );
+        assert!(
+            d.work <= budget.units,
+            "budgeted step {}: {} units",
+            d.index,
+            d.work
+        );
+        for (a, b) in d.command.iter().zip(&h.0) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    assert!(
+        worst <= 1e-5 * scale,
+        "budgeted: device vs host f32 differ by {worst:e}"
+    );
+    let mut ins: Vec<f64> = device.iter().map(|l| l.ticks as f64 * per_tick).collect();
+    ins.sort_by(f64::total_cmp);
+    let max = ins[ins.len() - 1];
+    assert!(
+        max <= budget.instructions,
+        "budgeted: a step took {max:.0} instructions, over {}",
+        budget.instructions
+    );
+    let on_budget = device.iter().filter(|l| l.status != "solved").count();
+    let unbudgeted = rmse(&runs[1].1);
+    println!(
+        "N = 40 under a budget of {} units ({} instructions at {} per unit): instructions per step median / max {:.0} / {max:.0}; {on_budget} of {} steps suboptimal (ended by the budget); RMSE {:.5} vs {unbudgeted:.5} without it (device = host to {worst:.1e})",
+        budget.units,
+        budget.instructions,
+        budget.per_unit,
+        ins[ins.len() / 2],
+        device.len(),
+        rmse(&host),
+    );
 }

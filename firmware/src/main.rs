@@ -2,8 +2,9 @@
 //!
 //! Runs the closed loop of [`mca_runtime::demo`] (the paper's step, the model plant on the
 //! device too) at N = 25 and N = 40 in f32 and prints, per step, the command, the status, the
-//! iterations and the SysTick ticks the step took, over semihosting. `scripts/firmware.sh`
-//! compares the commands with the host's f32 run of the same loop.
+//! iterations, the SysTick ticks the step took and the work units it charged, over
+//! semihosting; then N = 40 again under a work budget of [`STEP_INSTRUCTIONS`]. The test
+//! `tests/firmware.rs` compares the commands with the host's f32 run of the same loops.
 #![no_std]
 #![no_main]
 
@@ -22,15 +23,26 @@ mod generated {
 /// Steps of the loop: from 4.5 s, through the step's onset at 5 s and 2.5 s of tilt.
 const STEPS: usize = 300;
 
+/// The instructions a step may take on this target: the budgeted run's bound (1.5 M, 8.9 ms
+/// of a 10 ms step at 168 MHz and one instruction per cycle).
+const STEP_INSTRUCTIONS: u32 = 1_500_000;
+
+/// The most instructions one work unit takes on this target, which the budget assumes;
+/// `tests/firmware.rs` checks it against every step of the unbudgeted runs.
+const UNIT_INSTRUCTIONS: u32 = 1_500;
+
+/// Runs the loop at horizon N with `settings`, each step's line led by `tag`.
 fn run<const N: usize>(
     problem: Option<Problem<'static, f32>>,
+    settings: Settings<f32>,
+    tag: &str,
     syst: &mut cortex_m::peripheral::SYST,
 ) {
     let Some(problem) = problem else {
         hprintln!("error N={} problem unreadable", N);
         return;
     };
-    let Ok(mut solver) = Solver::<f32, N>::new(problem, Settings::default()) else {
+    let Ok(mut solver) = Solver::<f32, N>::new(problem, settings) else {
         hprintln!("error N={} problem rejected", N);
         return;
     };
@@ -56,7 +68,8 @@ fn run<const N: usize>(
         let ticks = last.wrapping_sub(now) & 0x00ff_ffff;
         let c = s.output.command;
         hprintln!(
-            "step N={} {} {:e} {:e} {:e} {:e} {} {} {} {}",
+            "{} N={} {} {:e} {:e} {:e} {:e} {} {} {} {}",
+            tag,
             N,
             s.index,
             c[0][0],
@@ -102,8 +115,36 @@ fn main() -> ! {
     p.SYST.clear_current();
     p.SYST.enable_counter();
     calibrate(&mut p.SYST);
-    run::<25>(generated::n25_fs::problem(), &mut p.SYST);
-    run::<40>(generated::n40_fs::problem(), &mut p.SYST);
+    let unbudgeted = Settings::default();
+    run::<25>(
+        generated::n25_fs::problem(),
+        unbudgeted,
+        "step",
+        &mut p.SYST,
+    );
+    run::<40>(
+        generated::n40_fs::problem(),
+        unbudgeted,
+        "step",
+        &mut p.SYST,
+    );
+    let units = STEP_INSTRUCTIONS / UNIT_INSTRUCTIONS;
+    hprintln!(
+        "budget N=40 units {} instructions {} per_unit {}",
+        units,
+        STEP_INSTRUCTIONS,
+        UNIT_INSTRUCTIONS
+    );
+    let budgeted = Settings {
+        work_budget: units,
+        ..Settings::default()
+    };
+    run::<40>(
+        generated::n40_fs::problem(),
+        budgeted,
+        "budgeted",
+        &mut p.SYST,
+    );
     hprintln!("done");
     debug::exit(debug::EXIT_SUCCESS);
     loop {}
