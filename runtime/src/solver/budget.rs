@@ -61,6 +61,14 @@ pub const fn plan_tail_cost(n: usize, joint: bool) -> Cost {
     Cost(if joint { 30 } else { 23 } * n as u32)
 }
 
+/// One plan solve over `n` stages factored in full, holding `held` equalities in all: the
+/// backward pass ([`factor_stage_cost`], the rows spread evenly over the stages) and the
+/// rest ([`plan_tail_cost`]).
+pub const fn full_solve_cost(n: usize, joint: bool, held: usize) -> Cost {
+    let stage = factor_stage_cost(joint, held.div_ceil(if n > 0 { n } else { 1 }));
+    Cost(stage.0 * n as u32 + plan_tail_cost(n, joint).0)
+}
+
 /// The last step's plan shifted and checked over `n` stages ([`super::shifted_plan`]: the
 /// forward simulation of both axes, their rows, the limits, the blend toward the last plan
 /// and the objective): 9/16 of a unit per stage (measured at 8.2/16 by instruction count,
@@ -103,6 +111,11 @@ impl Budget {
         } else {
             false
         }
+    }
+
+    /// Whether `cost` fits in what is left (nothing charged).
+    pub const fn affords(&self, cost: Cost) -> bool {
+        self.used + cost.0 as u64 <= self.limit
     }
 
     /// Lowers the limit by `cost`, or to what is spent if less is left: work held back for
@@ -153,6 +166,7 @@ mod tests {
         let unit = Cost(PARTS_PER_UNIT);
         let mut b = Budget::new(3);
         let held = b.hold_back(Cost(2 * PARTS_PER_UNIT));
+        assert!(b.affords(unit) && !b.affords(Cost(2 * PARTS_PER_UNIT)));
         assert!(b.take(unit));
         assert!(!b.take(unit));
         b.release(held);

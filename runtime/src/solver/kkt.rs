@@ -18,6 +18,9 @@
 //! The working-set step (a primal-dual active-set step, Hintermüller, Ito and Kunisch 2002):
 //! drop every held limit whose multiplier has the wrong sign, add every free limit the plan
 //! crosses, and set the soft tilt-rate penalty where the excess is; many rows change at once.
+//! Its guided form adds fewer: the peak of each run of crossed stages, and none while a
+//! wrong-signed multiplier dominates the plan (fewer rounds, through plans that more often
+//! cross a limit).
 
 use super::dense::ChainModel;
 use super::plan::Plan;
@@ -279,6 +282,12 @@ impl Changes {
 pub enum StepSize {
     /// Every wrong-signed and every crossed limit at once (the primal-dual step).
     All,
+    /// Every wrong-signed limit dropped; of the crossed ones, the peak of each run of
+    /// crossed stages added ([`crossing_peaks`]), and none while a wrong-signed multiplier
+    /// is at least [`DOMINANT_WRONG`] of the plan's largest. Where the set is far from the
+    /// optimum it takes fewer rounds than [`StepSize::All`], but its plans cross limits more
+    /// often: for a step with the budget for more rounds.
+    Guided,
     /// Every wrong-signed limit dropped, none added (to reach dual feasibility).
     Drops,
 }
@@ -361,9 +370,32 @@ pub fn signed_multiplier<T: Real, const N: usize>(
     }
 }
 
+/// How large a wrong-signed multiplier, as a fraction of the plan's largest, makes the
+/// guided step drop limits only: such a limit pulls the whole plan its way, and adding what
+/// that plan crosses adds limits the optimum does not hold (which later rounds then drop
+/// again, one stage at a time at the end of a held arc).
+const DOMINANT_WRONG: f64 = 0.9;
+
+/// Whether the crossing of a free limit at stage k, `value` (the braking radius or |row|),
+/// is where its run of crossings peaks: at least the previous stage's and more than the
+/// next stage's (`excess(j)`: the value at stage j, `None` where the limit is held there;
+/// of a plateau, its last stage). Adding only the peak of each run lets the next solve show
+/// whether its neighbours still cross: a row of higher relative degree (the tilt rate) is
+/// held every other stage along a saturated arc, and a disc arc ends where the plan leaves
+/// the circle, so holding a whole run of crossings at once overshoots both.
+fn crossing_peaks<T: Real, const N: usize>(
+    k: usize,
+    value: T,
+    excess: impl Fn(usize) -> Option<T>,
+) -> bool {
+    let before = k.checked_sub(1).and_then(&excess);
+    let after = if k + 1 < N { excess(k + 1) } else { None };
+    before.is_none_or(|v| value >= v) && after.is_none_or(|v| value > v)
+}
+
 /// The primal-dual working-set step from `plan`: drops held limits with wrong-signed
-/// multipliers, adds crossed free limits (with [`StepSize::All`]), and moves the soft
-/// tilt-rate penalty to where the excess is.
+/// multipliers, adds crossed free limits (all of them with [`StepSize::All`], fewer with
+/// [`StepSize::Guided`]), and moves the soft tilt-rate penalty to where the excess is.
 pub fn update<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
     ws: &mut WorkingSet<N>,
@@ -376,7 +408,13 @@ pub fn update<T: Real, const N: usize>(
     let radius = p.rows[DISC].bound;
     let wrong = |mu: T| -mu > tol.dual * kkt.mu_scale;
     let mut changes = Changes::default();
-    let adds = size == StepSize::All;
+    let guided = size == StepSize::Guided;
+    let adds = size == StepSize::All || (guided && kkt.dual < T::of(DOMINANT_WRONG));
+    // The set the plan was solved on (the edits below change `ws` as they go).
+    let held = *ws;
+    let disc_excess = |j: usize| (!held.disc[j]).then(|| plan.braking_radius(j));
+    let row_excess =
+        |ax: usize, j: usize, r: usize| (held.side[ax][j][r] == 0).then(|| plan.y[ax][j][r].abs());
     #[derive(Clone, Copy)]
     enum Edit {
         Row(usize, usize, usize, i8),
@@ -407,7 +445,11 @@ pub fn update<T: Real, const N: usize>(
         let norm = plan.braking_radius(k);
         let edit = if ws.disc[k] && wrong(plan.nu[k]) {
             Some(Edit::Disc(k, false))
-        } else if adds && !ws.disc[k] && norm > radius * (T::ONE + tol.primal) {
+        } else if adds
+            && !held.disc[k]
+            && norm > radius * (T::ONE + tol.primal)
+            && (!guided || crossing_peaks::<T, N>(k, norm, disc_excess))
+        {
             Some(Edit::Disc(k, true))
         } else {
             None
@@ -426,7 +468,11 @@ pub fn update<T: Real, const N: usize>(
                     let signed = if side > 0 { mu } else { -mu };
                     if side != 0 && wrong(signed) {
                         Some(Edit::Row(ax, k, r, 0))
-                    } else if adds && side == 0 && y.abs() > b * (T::ONE + tol.primal) {
+                    } else if adds
+                        && side == 0
+                        && y.abs() > b * (T::ONE + tol.primal)
+                        && (!guided || crossing_peaks::<T, N>(k, y.abs(), |j| row_excess(ax, j, r)))
+                    {
                         Some(Edit::Row(ax, k, r, if y > T::ZERO { 1 } else { -1 }))
                     } else {
                         None
@@ -453,4 +499,34 @@ pub fn update<T: Real, const N: usize>(
         }
     }
     changes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::crossing_peaks;
+
+    /// Which stages of `values` (None: held) the peak rule adds, among those above `bound`.
+    fn added<const N: usize>(values: [Option<f64>; N], bound: f64) -> [bool; N] {
+        core::array::from_fn(|k| {
+            values[k].is_some_and(|v| v > bound && crossing_peaks::<f64, N>(k, v, |j| values[j]))
+        })
+    }
+
+    #[test]
+    fn a_run_of_crossings_adds_its_peak_alone() {
+        let v = [0.9, 1.1, 1.3, 1.2, 1.05, 0.8].map(Some);
+        assert_eq!(added(v, 1.0), [false, false, true, false, false, false]);
+        // Two runs, two peaks; the ends of the horizon count as no neighbour.
+        let v = [1.4, 1.2, 0.9, 1.1, 1.5].map(Some);
+        assert_eq!(added(v, 1.0), [true, false, false, false, true]);
+    }
+
+    #[test]
+    fn a_plateau_adds_its_last_stage_and_a_held_neighbour_is_no_rival() {
+        let v = [0.5, 1.2, 1.2, 1.2, 0.5].map(Some);
+        assert_eq!(added(v, 1.0), [false, false, false, true, false]);
+        // Stage 1 is held: stage 2's crossing falls away from it and is a peak of its run.
+        let v = [Some(0.9), None, Some(1.3), Some(1.1), Some(0.9)];
+        assert_eq!(added(v, 1.0), [false, false, true, false, false]);
+    }
 }

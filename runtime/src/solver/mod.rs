@@ -356,6 +356,12 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
                 stats.path = Path::Unfinished;
                 budget.release(held_back);
                 if self.refinement.best().is_some() {
+                    // The best feasible plan, moved toward the refinement's last one where
+                    // the work held back pays for it.
+                    if budget.take(shifted_plan_cost(N)) {
+                        let primal = self.settings.kkt.primal;
+                        self.refinement.blend_best_toward_last(&sp, primal);
+                    }
                     self.source = Source::Best;
                     StepStatus::Suboptimal
                 } else if self.shifted_plan(&sp, &mut budget) {

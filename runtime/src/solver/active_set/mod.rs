@@ -11,13 +11,14 @@
 
 mod dual;
 
-use super::budget::{plan_tail_cost, stationarity_cost, Budget};
+use super::budget::{full_solve_cost, plan_tail_cost, stationarity_cost, Budget, Cost};
 use super::certificate;
 use super::dense::ChainModel;
 use super::disc_linearization::DiscLinearization;
 use super::equality_lq::LqError;
 use super::kkt::{self, signed_multiplier, Kkt, KktTolerances, Limit, StepSize};
 use super::plan::{FactorCounts, Plan, PlanSolver};
+use super::shifted_plan::{blend_toward, holds_limits};
 use super::stage_problem::StageProblem;
 use super::working_set::WorkingSet;
 use crate::problem::{AXES, ROWS};
@@ -64,6 +65,10 @@ const HISTORY: usize = 8;
 /// large change of the references (a step without preview) they need more, and the dual steps,
 /// one limit per solve, cost far more than the rounds they replace (README: measurements).
 const PRIMAL_DUAL_ROUNDS: u32 = 20;
+/// Full plan solves the budget must still afford for a round to take the guided working-set
+/// step ([`StepSize::Guided`]): fewer rounds where it has them, but a plan that crosses a
+/// limit more often where a step is cut short.
+const GUIDED_SOLVES_LEFT: u32 = 2;
 /// Turns in a row re-solved on kept factors ([`PlanSolver::resolve_turned`]) before a full
 /// solve: each converges at the rate of the turn since the factors' half-planes, so a few are
 /// worth it.
@@ -204,6 +209,26 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             return false;
         }
         self.offer_best(sp, slot)
+    }
+
+    /// Moves a copy of the step's best feasible plan toward the current plan, where that is
+    /// this step's and crosses a limit, as far as every limit holds ([`blend_toward`]), and
+    /// makes the blend the best plan if it costs less (`primal`: the check's tolerance). For
+    /// a step cut short: the current plan is the refinement's latest guess at the optimum,
+    /// and the best feasible plan may be rounds older.
+    pub fn blend_best_toward_last(&mut self, sp: &StageProblem<'_, '_, T, N>, primal: T) -> bool {
+        let Some((b, _)) = self.best else {
+            return false;
+        };
+        if !self.fresh || b == self.current {
+            return false;
+        }
+        let slot = self.free();
+        self.plans[slot] = self.plans[b];
+        let (current, plan) = two_plans(&mut self.plans, self.current, slot);
+        let t = blend_toward(sp, plan, current);
+        // The blend holds the limits but for its rounding, which the check bounds.
+        t > T::ZERO && holds_limits(sp, plan, primal) && self.offer_best(sp, slot)
     }
 
     /// A buffer that is neither the current plan nor the best one.
@@ -438,7 +463,16 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             let plan = &self.plans[self.current];
             let turned = turn(ws, lin, plan, tol);
             let before = *ws;
-            let changes = kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::All);
+            // The guided step where the budget leaves room for the rounds it may take; else
+            // the plain one, whose next plan more often holds every limit (a step cut short
+            // applies the best such plan).
+            let full = full_solve_cost(N, ws.holds_disc(), ws.len()).0;
+            let size = if budget.affords(Cost(GUIDED_SOLVES_LEFT * full)) {
+                StepSize::Guided
+            } else {
+                StepSize::All
+            };
+            let changes = kkt::update(sp, ws, plan, &self.kkt, tol, size);
             take_new_half_planes(ws, &before, lin, plan);
             let cycled = changes.any() && self.history.contains(&ws.fingerprint());
             if (!changes.any() && !turned) || cycled {
