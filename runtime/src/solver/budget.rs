@@ -61,14 +61,6 @@ pub const fn plan_tail_cost(n: usize, joint: bool) -> Cost {
     Cost(if joint { 30 } else { 23 } * n as u32)
 }
 
-/// One plan solve over `n` stages factored in full, holding `held` equalities in all: the
-/// backward pass ([`factor_stage_cost`], the rows spread evenly over the stages) and the
-/// rest ([`plan_tail_cost`]).
-pub const fn full_solve_cost(n: usize, joint: bool, held: usize) -> Cost {
-    let stage = factor_stage_cost(joint, held.div_ceil(if n > 0 { n } else { 1 }));
-    Cost(stage.0 * n as u32 + plan_tail_cost(n, joint).0)
-}
-
 /// The last step's plan shifted and checked over `n` stages ([`super::shifted_plan`]: the
 /// forward simulation of both axes, their rows, the limits, the blend toward the last plan
 /// and the objective): 9/16 of a unit per stage (measured at 8.2/16 by instruction count,
@@ -131,6 +123,15 @@ impl Budget {
         self.limit += held.0 as u64;
     }
 
+    /// Spent so far, exactly.
+    pub const fn spent(&self) -> Cost {
+        Cost(if self.used > u32::MAX as u64 {
+            u32::MAX
+        } else {
+            self.used as u32
+        })
+    }
+
     /// Units spent, rounded up.
     pub const fn used(&self) -> u32 {
         let units = self.used.div_ceil(PARTS_PER_UNIT as u64);
@@ -183,7 +184,7 @@ mod tests {
     #[test]
     fn fractions_add_up_and_round_up() {
         let mut b = Budget::new(1);
-        assert!(b.take(Cost(3)) && b.used() == 1);
+        assert!(b.take(Cost(3)) && b.used() == 1 && b.spent() == Cost(3));
         assert!(b.take(Cost(13)) && b.used() == 1);
         assert!(!b.take(Cost(1)));
     }

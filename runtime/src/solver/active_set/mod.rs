@@ -11,7 +11,7 @@
 
 mod dual;
 
-use super::budget::{full_solve_cost, plan_tail_cost, stationarity_cost, Budget, Cost};
+use super::budget::{plan_tail_cost, stationarity_cost, Budget, Cost};
 use super::certificate;
 use super::dense::ChainModel;
 use super::disc_linearization::DiscLinearization;
@@ -65,9 +65,9 @@ const HISTORY: usize = 8;
 /// large change of the references (a step without preview) they need more, and the dual steps,
 /// one limit per solve, cost far more than the rounds they replace (README: measurements).
 const PRIMAL_DUAL_ROUNDS: u32 = 20;
-/// Full plan solves the budget must still afford for a round to take the guided working-set
-/// step ([`StepSize::Guided`]): fewer rounds where it has them, but a plan that crosses a
-/// limit more often where a step is cut short.
+/// Plan solves like the round's own the budget must still afford for the round to take the
+/// guided working-set step ([`StepSize::Guided`]): fewer rounds where it has them, but a
+/// next plan that crosses a limit more often, which one more plain round repairs.
 const GUIDED_SOLVES_LEFT: u32 = 2;
 /// Turns in a row re-solved on kept factors ([`PlanSolver::resolve_turned`]) before a full
 /// solve: each converges at the rate of the turn since the factors' half-planes, so a few are
@@ -430,6 +430,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         let mut dual_from = None;
         while used < rounds {
             used += 1;
+            let before_solve = budget.spent().0;
             let solved = if chords.on {
                 self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts)
             } else {
@@ -466,8 +467,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             // The guided step where the budget leaves room for the rounds it may take; else
             // the plain one, whose next plan more often holds every limit (a step cut short
             // applies the best such plan).
-            let full = full_solve_cost(N, ws.holds_disc(), ws.len()).0;
-            let size = if budget.affords(Cost(GUIDED_SOLVES_LEFT * full)) {
+            let solve_cost = budget.spent().0.saturating_sub(before_solve);
+            let size = if budget.affords(Cost(GUIDED_SOLVES_LEFT.saturating_mul(solve_cost))) {
                 StepSize::Guided
             } else {
                 StepSize::All
