@@ -2,7 +2,8 @@
 //!
 //! Each round solves the candidate exactly ([`super::plan`]), checks the complete KKT
 //! conditions ([`super::kkt`]) and, if they fail, takes a primal-dual working-set step
-//! (every wrong-signed limit dropped, every crossed one added) while turning the disc's
+//! (every wrong-signed limit dropped, every crossed one added; in its guided form, while the
+//! budget affords the rounds after it, fewer added: [`kkt::update`]) while turning the disc's
 //! half-planes to the new braking points (a Newton step on the circle). A step that asks
 //! for an infeasible set is retried from the last set that solved, one change at a time; so
 //! is a set seen before (a cycle). A round that only turns the half-planes is re-solved on
