@@ -77,18 +77,27 @@ fn print_rounds<const N: usize>(
 ) {
     println!("step {i}: {:?} {:?}", step.status, step.stats);
     for r in solver.rounds() {
-        println!(
-            "   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}",
-            if r.dual { "D" } else { "P" },
-            r.held,
-            r.disc,
-            r.failed,
-            r.kkt.primal,
-            r.kkt.dual,
-            r.kkt.stationarity,
-            r.kkt.off_circle
-        );
+        println!("{}", round_line(r));
     }
+}
+
+/// One refinement round: its kind, set, residuals, the backward-pass stages its solve ran and
+/// the stages the working-set step from it changed.
+fn round_line<T: std::fmt::LowerExp>(r: &mca_runtime::solver::active_set::Round<T>) -> String {
+    format!(
+        "   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}; factored {} stages, step changed {}",
+        if r.dual { "D" } else { "P" },
+        r.held,
+        r.disc,
+        r.failed,
+        r.kkt.primal,
+        r.kkt.dual,
+        r.kkt.stationarity,
+        r.kkt.off_circle,
+        r.factored,
+        r.changed
+            .map_or("nothing".to_string(), |(low, high)| format!("stages {low}..={high}"))
+    )
 }
 
 /// What the probe counts over a run.
@@ -322,13 +331,13 @@ fn run32<const N: usize>(name: &str, alg: Algorithm, soft: bool) {
         {
             println!("step {i}: {:?}", step.stats);
             for r in solver.rounds() {
-                println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
+                println!("{}", round_line(r));
             }
         }
         if std::env::var("SHOW_AT").is_ok_and(|v| v.parse() == Ok(i)) {
             println!("step {i}: {:?}", step.stats);
             for r in solver.rounds() {
-                println!("   {} held {} disc {} failed {}: primal {:.1e} dual {:.1e} stat {:.1e} circle {:.1e}", if r.dual { "D" } else { "P" }, r.held, r.disc, r.failed, r.kkt.primal, r.kkt.dual, r.kkt.stationarity, r.kkt.off_circle);
+                println!("{}", round_line(r));
             }
         }
         solves.push(step.stats.refine.solves + step.stats.admm_iterations);

@@ -85,6 +85,17 @@ impl<const N: usize> WorkingSet<N> {
         self.len() == 0
     }
 
+    /// The lowest and the highest stage at which two sets differ, if any.
+    pub fn changed_stages(&self, other: &Self) -> Option<(usize, usize)> {
+        let differs = |k: usize| {
+            self.disc[k] != other.disc[k]
+                || (0..AXES).any(|ax| self.side[ax][k] != other.side[ax][k])
+        };
+        let low = (0..N).find(|&k| differs(k))?;
+        let high = (low..N).rev().find(|&k| differs(k)).unwrap_or(low);
+        Some((low, high))
+    }
+
     /// Number of (axis, stage, row) and disc entries in which two sets differ.
     pub fn distance(&self, other: &Self) -> usize {
         let mut n = 0;
@@ -142,6 +153,11 @@ mod tests {
         assert_eq!(s.len(), 4);
         assert_ne!(w.fingerprint(), s.fingerprint());
         assert_eq!(w.distance(&s), 5);
+        assert_eq!(w.changed_stages(&s), Some((0, 2)));
+        assert_eq!(w.changed_stages(&w), None);
+        let mut v = w;
+        v.disc[2] = false;
+        assert_eq!(w.changed_stages(&v), Some((2, 2)));
     }
 
     #[test]

@@ -98,6 +98,12 @@ pub struct Round<T> {
     pub failed: bool,
     /// Whether the round was a dual step (else a primal-dual one).
     pub dual: bool,
+    /// Backward-pass stages its solve ran (both kinds; 0 for a re-solve on kept factors):
+    /// a working-set change at stage j refactors stages j down to 0.
+    pub factored: u16,
+    /// The lowest and highest stage the primal-dual working-set step from its plan changed
+    /// (none if it changed none, or the refinement ended on this round).
+    pub changed: Option<(u16, u16)>,
 }
 
 /// The refinement's workspace: the plan solver and three plans (the current point, the one
@@ -120,6 +126,10 @@ pub struct Refinement<T, const N: usize> {
     chord_from: Option<usize>,
     /// Whether the current plan was solved in this step (from its state).
     fresh: bool,
+    /// Backward-pass stages of the solve the next logged round records.
+    solve_stages: u16,
+    /// Whether the last round was logged (the log keeps the first [`LOG`]).
+    last_logged: bool,
 }
 
 impl<T: Real, const N: usize> Refinement<T, N> {
@@ -136,6 +146,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             logged: 0,
             chord_from: None,
             fresh: false,
+            solve_stages: 0,
+            last_logged: false,
         }
     }
 
@@ -145,15 +157,28 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     }
 
     fn record(&mut self, ws: &WorkingSet<N>, failed: bool, dual: bool) {
-        if self.logged < LOG {
+        self.last_logged = self.logged < LOG;
+        if self.last_logged {
             self.log[self.logged] = Round {
                 held: ws.len() as u16,
                 disc: ws.disc.iter().filter(|d| **d).count() as u16,
                 kkt: if failed { Kkt::default() } else { self.kkt },
                 failed,
                 dual,
+                factored: self.solve_stages,
+                changed: None,
             };
             self.logged += 1;
+        }
+        self.solve_stages = 0;
+    }
+
+    /// Logs the stages the working-set step from the last logged round changed.
+    fn record_step(&mut self, before: &WorkingSet<N>, after: &WorkingSet<N>) {
+        if let (true, Some(round)) = (self.last_logged, self.log[..self.logged].last_mut()) {
+            round.changed = before
+                .changed_stages(after)
+                .map(|(low, high)| (low as u16, high as u16));
         }
     }
 
@@ -356,14 +381,18 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         counts.solves += 1;
         counts.joint_solves += ws.holds_disc() as u32;
         let slot = self.free();
-        match self.solver.solve(
+        let stages = |f: &FactorCounts| f.axis_stages + f.joint_stages;
+        let stages_before = stages(&counts.factored);
+        let solved = self.solver.solve(
             sp,
             ws,
             lin,
             &mut self.plans[slot],
             budget,
             &mut counts.factored,
-        ) {
+        );
+        self.solve_stages = (stages(&counts.factored) - stages_before).min(u16::MAX as u32) as u16;
+        match solved {
             Ok(()) => {}
             Err(LqError::OutOfBudget) => return Err(Outcome::Budget),
             Err(_) => {
@@ -476,6 +505,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             };
             let changes = kkt::update(sp, ws, plan, &self.kkt, tol, size);
             take_new_half_planes(ws, &before, lin, plan);
+            self.record_step(&before, ws);
             let cycled = changes.any() && self.history.contains(&ws.fingerprint());
             if (!changes.any() && !turned) || cycled {
                 // A stall or a cycle: dual steps from the current plan's set.
