@@ -6,7 +6,8 @@
 //! tolerances), `SHOW=n` (print the rounds of some steps that took n solves or more),
 //! `REPEAT=r` (each step's time is the least of r runs from the same state), `CSV=path` (one
 //! row per step: time, work units and what they were charged for); with `F32=1` the f32
-//! solver; `SHOW_AT=i` prints the rounds of step i.
+//! solver; `SHOW_AT=i` prints the rounds of step i (each with its residuals, the backward-pass
+//! stages its solve ran and the stages the working-set step from it changed).
 use mca::plant::{ModelPlant, Plant};
 use mca::{reference_solver, scenario, split};
 use mca_codegen::{Algorithm, Formulation, StepInput, Tuning};
