@@ -52,6 +52,9 @@ pub struct RefineCounts {
     pub resolves: u32,
     /// The backward-pass stages of all solves, and the equalities they held.
     pub factored: FactorCounts,
+    /// KKT checks of solved plans that measured stationarity (the others skipped it: the plan
+    /// crossed a free limit or held a wrong-signed one).
+    pub stationarity_sweeps: u32,
     /// Duality-gap bounds computed ([`certificate`]).
     pub certificates: u32,
     /// Whether the refinement ended on a certified plan (one that missed the KKT check's dual
@@ -274,9 +277,11 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         ws: &WorkingSet<N>,
         slot: usize,
         tol: &KktTolerances<T>,
+        counts: &mut RefineCounts,
     ) -> Kkt<T> {
         let plan = &self.plans[slot];
         let kkt = kkt::check(sp, chain, ws, plan, tol);
+        counts.stationarity_sweeps += kkt.stationarity.is_finite() as u32;
         // Every plan checked becomes the current one, or is blended into it.
         self.fresh = true;
         if kkt.feasible(tol) {
@@ -401,7 +406,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 return Err(Outcome::Stalled);
             }
         }
-        Ok((slot, self.check(sp, chain, ws, slot, tol)))
+        Ok((slot, self.check(sp, chain, ws, slot, tol, counts)))
     }
 
     /// Re-solves `ws` turned to `lin` on the kept two-axis factors from the current plan
@@ -430,7 +435,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             Err(_) => return self.solve_into_free(sp, chain, ws, lin, tol, budget, counts),
         }
         counts.resolves += 1;
-        Ok((slot, self.check(sp, chain, ws, slot, tol)))
+        Ok((slot, self.check(sp, chain, ws, slot, tol, counts)))
     }
 
     /// Refines `ws` (and the disc's linearisation `lin`) for at most `rounds` solves:
