@@ -131,8 +131,6 @@ pub struct Refinement<T, const N: usize> {
     fresh: bool,
     /// Backward-pass stages of the solve the next logged round records.
     solve_stages: u16,
-    /// Whether the last round was logged (the log keeps the first [`LOG`]).
-    last_logged: bool,
 }
 
 impl<T: Real, const N: usize> Refinement<T, N> {
@@ -150,7 +148,6 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             chord_from: None,
             fresh: false,
             solve_stages: 0,
-            last_logged: false,
         }
     }
 
@@ -159,9 +156,10 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         &self.log[..self.logged]
     }
 
-    fn record(&mut self, ws: &WorkingSet<N>, failed: bool, dual: bool) {
-        self.last_logged = self.logged < LOG;
-        if self.last_logged {
+    /// Logs a round (the first [`LOG`] of a step); true if it was logged.
+    fn record(&mut self, ws: &WorkingSet<N>, failed: bool, dual: bool) -> bool {
+        let logged = self.logged < LOG;
+        if logged {
             self.log[self.logged] = Round {
                 held: ws.len() as u16,
                 disc: ws.disc.iter().filter(|d| **d).count() as u16,
@@ -174,11 +172,12 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             self.logged += 1;
         }
         self.solve_stages = 0;
+        logged
     }
 
     /// Logs the stages the working-set step from the last logged round changed.
     fn record_step(&mut self, before: &WorkingSet<N>, after: &WorkingSet<N>) {
-        if let (true, Some(round)) = (self.last_logged, self.log[..self.logged].last_mut()) {
+        if let Some(round) = self.log[..self.logged].last_mut() {
             round.changed = before
                 .changed_stages(after)
                 .map(|(low, high)| (low as u16, high as u16));
@@ -487,7 +486,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             };
             self.current = slot;
             self.kkt = kkt;
-            self.record(ws, false, false);
+            let logged = self.record(ws, false, false);
             if self.kkt.holds(tol) {
                 return Outcome::Optimal;
             }
@@ -510,7 +509,9 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             };
             let changes = kkt::update(sp, ws, plan, &self.kkt, tol, size);
             take_new_half_planes(ws, &before, lin, plan);
-            self.record_step(&before, ws);
+            if logged {
+                self.record_step(&before, ws);
+            }
             let cycled = changes.any() && self.history.contains(&ws.fingerprint());
             if (!changes.any() && !turned) || cycled {
                 // A stall or a cycle: dual steps from the current plan's set.
