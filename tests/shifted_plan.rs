@@ -11,7 +11,7 @@ use mca_runtime::solver::plan::Plan;
 use mca_runtime::solver::shifted_plan::LastInputs;
 use mca_runtime::solver::stage_problem::{washout_weights, StageProblem, TrackingTerms};
 use mca_runtime::solver::{Path, References, Settings, Solver};
-use mca_runtime::StepStatus;
+use mca_runtime::{KktTolerances, StepStatus};
 
 const N: usize = 40;
 /// The disc's row.
@@ -23,12 +23,14 @@ fn problem() -> Problem<'static, f64> {
     mca::online::hand_built(&form).expect("problem data")
 }
 
-/// The worst violation, relative to each limit, of the plan that `u` makes from `x0`: every
-/// box row and the braking disc at every stage, by forward simulation of the chains.
+/// The worst violation, relative to each limit (or to `floor` where the limit is smaller), of
+/// the plan that `u` makes from `x0`: every box row and the braking disc at every stage, by
+/// forward simulation of the chains.
 fn worst_violation(
     p: &Problem<'_, f64>,
     x0: &[[f64; NX]; AXES],
     u: &[[[f64; NU]; N]; AXES],
+    floor: f64,
 ) -> f64 {
     let (a, b) = (p.chain_a, p.chain_b);
     let mut x = *x0;
@@ -50,12 +52,12 @@ fn worst_violation(
                 if r == DISC {
                     brk[ax] = y;
                 } else {
-                    worst = worst.max((y.abs() - spec.bound) / spec.bound);
+                    worst = worst.max((y.abs() - spec.bound) / spec.bound.max(floor));
                 }
             }
         }
         let radius = p.rows[DISC].bound;
-        worst = worst.max((brk[0].hypot(brk[1]) - radius) / radius);
+        worst = worst.max((brk[0].hypot(brk[1]) - radius) / radius.max(floor));
     }
     worst
 }
@@ -122,9 +124,12 @@ fn a_step_out_of_budget_applies_a_plan_that_holds_every_limit_over_the_horizon()
     for (i, (status, path, x0, u)) in run.iter().enumerate() {
         assert!(*status != StepStatus::Infeasible, "step {i}");
         if *status == StepStatus::Suboptimal {
-            let v = worst_violation(&p, x0, u);
+            // What a solved plan may cross a limit by, and so its shifted plan: the relative
+            // primal tolerance or the certified violation, whichever is larger.
+            let tol = KktTolerances::<f64>::for_precision();
+            let v = worst_violation(&p, x0, u, tol.certified_violation / tol.primal);
             assert!(
-                v <= 1e-9,
+                v <= tol.primal,
                 "step {i} ({path:?}): the plan crosses a limit by {v:e} of it"
             );
         }
@@ -169,21 +174,21 @@ fn a_solved_plan_shifted_is_its_own_prediction_and_a_plan_that_crosses_a_limit_i
     let mut kept = LastInputs::<f64, N>::default();
     let mut plan = Plan::default();
     assert!(
-        !kept.shifted_into(&sp, &chain, 1e-9, &mut plan),
+        !kept.shifted_into(&sp, &chain, 1e-9, 0.0, &mut plan),
         "nothing kept yet"
     );
     kept.keep(&u, [u[0][0], u[1][0]], true);
-    assert!(kept.shifted_into(&sp, &chain, 1e-9, &mut plan));
+    assert!(kept.shifted_into(&sp, &chain, 1e-9, 0.0, &mut plan));
     for ax in 0..AXES {
         for k in 0..N - 1 {
             assert_eq!(plan.u[ax][k], u[ax][k + 1]);
         }
     }
-    assert!(worst_violation(&p, &x0, &plan.u) <= 1e-9);
+    assert!(worst_violation(&p, &x0, &plan.u, 0.0) <= 1e-9);
     // The plan is simulated from the measured state: the state reached is the old plan's
     // prediction, so it is the old plan's stages 1..N−1, which held every limit.
     let x_before = run[700].2;
-    assert!(worst_violation(&p, &x_before, &u) <= 1e-9);
+    assert!(worst_violation(&p, &x_before, &u, 0.0) <= 1e-9);
     // A plan that did not hold every limit is not kept: the one before it ages by a sample,
     // and the next step shifts it by two.
     kept.keep(&[[[0.0; NU]; N]; AXES], [[0.0; NU]; AXES], false);
@@ -193,25 +198,25 @@ fn a_solved_plan_shifted_is_its_own_prediction_and_a_plan_that_crosses_a_limit_i
         washout: washout_weights(&p, &x2),
         ..sp
     };
-    let verdict = kept.shifted_into(&sp2, &chain, 1e-9, &mut plan);
+    let verdict = kept.shifted_into(&sp2, &chain, 1e-9, 0.0, &mut plan);
     for ax in 0..AXES {
         for k in 0..N - 2 {
             assert_eq!(plan.u[ax][k], u[ax][k + 2]);
         }
     }
-    assert_eq!(verdict, worst_violation(&p, &x2, &plan.u) <= 1e-9);
+    assert_eq!(verdict, worst_violation(&p, &x2, &plan.u, 0.0) <= 1e-9);
     // A sustained jerk mid-horizon drives the platform out of its workspace.
     let mut pushed = u;
     for k in 3..N {
         pushed[0][k][0] = 40.0;
     }
     kept.keep(&pushed, [pushed[0][0], pushed[1][0]], true);
-    assert!(!kept.shifted_into(&sp, &chain, 1e-9, &mut plan));
-    assert!(worst_violation(&p, &x0, &plan.u) > 1e-9);
+    assert!(!kept.shifted_into(&sp, &chain, 1e-9, 0.0, &mut plan));
+    assert!(worst_violation(&p, &x0, &plan.u, 0.0) > 1e-9);
     kept.keep(&u, [u[0][0], u[1][0]], true);
     kept.forget();
     assert!(
-        !kept.shifted_into(&sp, &chain, 1e-9, &mut plan),
+        !kept.shifted_into(&sp, &chain, 1e-9, 0.0, &mut plan),
         "forgotten"
     );
 }

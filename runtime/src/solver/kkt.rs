@@ -55,9 +55,12 @@ impl<T: Real> KktTolerances<T> {
     /// certified acceptance at a violation of 5e-8 and a gap of 1e-7 (half and a tenth of
     /// what the solver promises: violation 1e-7, objective within 1e-6 of the optimum);
     /// f32: primal 2e-5, dual 1e-4, stationarity 1e-3 (a few hundred rounding units of the
-    /// recursion over the horizon), certified acceptance at a violation of 1e-6 (the primal
-    /// tolerance on the tilt-rate limit) and a gap of 1e-5 (the bound is a difference of two
-    /// objectives summed over the horizon, each good to a few 1e-6 in f32).
+    /// recursion over the horizon), certified acceptance at a violation of 2e-5 (the primal
+    /// tolerance's value at a unit limit, so no row may cross by more than it allows a limit
+    /// of 1 or more; on the 0.052 rad/s tilt rate, where consecutive stages' rows are nearly
+    /// dependent and the refinement otherwise alternates between sets crossing by a few 1e-5,
+    /// 0.001 °/s) and a gap of 1e-5 (the bound is a difference of two objectives summed over
+    /// the horizon, each good to a few 1e-6 in f32).
     pub fn for_precision() -> Self {
         if T::ONE + T::of(1e-10) != T::ONE {
             Self {
@@ -72,7 +75,7 @@ impl<T: Real> KktTolerances<T> {
                 primal: T::of(2e-5),
                 dual: T::of(1e-4),
                 stationarity: T::of(1e-3),
-                certified_violation: T::of(1e-6),
+                certified_violation: T::of(2e-5),
                 certified_gap: T::of(1e-5),
             }
         }

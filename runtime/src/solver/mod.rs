@@ -359,8 +359,9 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
                     // The best feasible plan, moved toward the refinement's last one where
                     // the work held back pays for it.
                     if budget.take(shifted_plan_cost(N)) {
-                        let primal = self.settings.kkt.primal;
-                        self.refinement.blend_best_toward_last(&sp, primal);
+                        let kkt = &self.settings.kkt;
+                        let within = (kkt.primal, kkt.certified_violation);
+                        self.refinement.blend_best_toward_last(&sp, within);
                     }
                     self.source = Source::Best;
                     StepStatus::Suboptimal
@@ -551,16 +552,20 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         if !budget.take(shifted_plan_cost(N)) {
             return false;
         }
-        let (last, chain, primal) = (&self.last_inputs, &self.chain, self.settings.kkt.primal);
+        let (last, chain) = (&self.last_inputs, &self.chain);
+        let (primal, absolute) = (
+            self.settings.kkt.primal,
+            self.settings.kkt.certified_violation,
+        );
         self.refinement.offer_feasible(sp, |plan, solved| {
-            if !last.shifted_into(sp, chain, primal, plan) {
+            if !last.shifted_into(sp, chain, primal, absolute, plan) {
                 return false;
             }
             // The blend holds the limits but for its rounding, which the check bounds.
             let t = solved.map_or(T::ZERO, |solved| {
                 shifted_plan::blend_toward(sp, plan, solved)
             });
-            t == T::ZERO || shifted_plan::holds_limits(sp, plan, primal)
+            t == T::ZERO || shifted_plan::holds_limits(sp, plan, primal, absolute)
         })
     }
 

@@ -64,7 +64,8 @@ impl<T: Real, const N: usize> LastInputs<T, N> {
 
     /// The shifted plan from this step's measured state into `plan` (inputs, states and
     /// rows; no multipliers); true if it holds every hard limit at every stage to
-    /// `primal` (a fraction of each limit, as [`super::kkt::KktTolerances::primal`]). The
+    /// `primal` (a fraction of each limit, as [`super::kkt::KktTolerances::primal`]) or
+    /// `absolute` (in its unit, as `certified_violation`), whichever is larger. The
     /// kept plan's inputs from its stage `age` on come first; each stage after them repeats
     /// the last input, limited to the next state's limits.
     pub fn shifted_into(
@@ -72,6 +73,7 @@ impl<T: Real, const N: usize> LastInputs<T, N> {
         sp: &StageProblem<'_, '_, T, N>,
         chain: &ChainModel<T>,
         primal: T,
+        absolute: T,
         plan: &mut Plan<T, N>,
     ) -> bool {
         let age = self.age;
@@ -99,7 +101,7 @@ impl<T: Real, const N: usize> LastInputs<T, N> {
             }
             plan.nu[k] = T::ZERO;
         }
-        holds_limits(sp, plan, primal)
+        holds_limits(sp, plan, primal, absolute)
     }
 }
 
@@ -150,19 +152,24 @@ pub fn blend_toward<T: Real, const N: usize>(
 }
 
 /// Whether every hard box row and the disc of `plan` hold at every stage to `primal` (a
-/// fraction of each limit). In soft tilt-rate mode the threshold is not a limit.
+/// fraction of each limit) or to `absolute` (in the limit's unit), whichever is larger: what
+/// a solved plan may cross a limit by ([`super::kkt::KktTolerances`]' `primal` and
+/// `certified_violation`), so that the shifted plan of a solved step holds. In soft
+/// tilt-rate mode the threshold is not a limit.
 pub fn holds_limits<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
     plan: &Plan<T, N>,
     primal: T,
+    absolute: T,
 ) -> bool {
     let rows = &sp.p.rows;
-    let slack = T::ONE + primal;
+    let within = |bound: T| bound + (bound * primal).max(absolute);
+    let disc = within(rows[DISC].bound);
+    let boxes: [T; DISC] = core::array::from_fn(|r| within(rows[r].bound));
     (0..N).all(|k| {
-        plan.braking_radius(k) <= rows[DISC].bound * slack
+        plan.braking_radius(k) <= disc
             && (0..AXES).all(|ax| {
-                (0..DISC)
-                    .all(|r| !sp.is_hard_box(r) || plan.y[ax][k][r].abs() <= rows[r].bound * slack)
+                (0..DISC).all(|r| !sp.is_hard_box(r) || plan.y[ax][k][r].abs() <= boxes[r])
             })
     })
 }

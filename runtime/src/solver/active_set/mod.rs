@@ -241,10 +241,15 @@ impl<T: Real, const N: usize> Refinement<T, N> {
 
     /// Moves a copy of the step's best feasible plan toward the current plan, where that is
     /// this step's and crosses a limit, as far as every limit holds ([`blend_toward`]), and
-    /// makes the blend the best plan if it costs less (`primal`: the check's tolerance). For
-    /// a step cut short: the current plan is the refinement's latest guess at the optimum,
-    /// and the best feasible plan may be rounds older.
-    pub fn blend_best_toward_last(&mut self, sp: &StageProblem<'_, '_, T, N>, primal: T) -> bool {
+    /// makes the blend the best plan if it costs less (`within`: the check's relative primal
+    /// tolerance and its certified violation, as [`holds_limits`] takes them). For a step
+    /// cut short: the current plan is the refinement's latest guess at the optimum, and the
+    /// best feasible plan may be rounds older.
+    pub fn blend_best_toward_last(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        within: (T, T),
+    ) -> bool {
         let Some((b, _)) = self.best else {
             return false;
         };
@@ -256,7 +261,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         let (current, plan) = two_plans(&mut self.plans, self.current, slot);
         let t = blend_toward(sp, plan, current);
         // The blend holds the limits but for its rounding, which the check bounds.
-        t > T::ZERO && holds_limits(sp, plan, primal) && self.offer_best(sp, slot)
+        t > T::ZERO && holds_limits(sp, plan, within.0, within.1) && self.offer_best(sp, slot)
     }
 
     /// A buffer that is neither the current plan nor the best one.
