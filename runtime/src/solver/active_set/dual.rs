@@ -131,7 +131,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 DualMove::Add(limit)
             }
             None => {
-                let turned = turn(ws, lin, plan, tol);
+                let turned = turn(ws, lin, plan, tol, N);
                 kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
                 if !turned && *ws == before {
                     return DualMove::Stalled;

@@ -4,7 +4,9 @@
 //! conditions ([`super::kkt`]) and, if they fail, takes a primal-dual working-set step
 //! (every wrong-signed limit dropped, every crossed one added; in its guided form, while the
 //! budget affords the rounds after it, fewer added: [`kkt::update`]) while turning the disc's
-//! half-planes to the new braking points (a Newton step on the circle). A step that asks
+//! half-planes to the new braking points (a Newton step on the circle; above the stages the
+//! step changes, only those that turn by more than the stationarity tolerance, so that the
+//! next solve keeps the factors there: `DEFER_TURN`). A step that asks
 //! for an infeasible set is retried from the last set that solved, one change at a time; so
 //! is a set seen before (a cycle). A round that only turns the half-planes is re-solved on
 //! the kept factors while that converges (`CHORDS`, `CHORD_GAIN`). Every round is charged
@@ -501,18 +503,21 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 Err(e) => return e,
             }
             let plan = &self.plans[self.current];
-            let turned = turn(ws, lin, plan, tol);
             let before = *ws;
-            // The guided step where the budget leaves room for the rounds it may take; else
-            // the plain one, whose next plan more often holds every limit (a step cut short
-            // applies the best such plan).
             let solve_cost = budget.spent().0.saturating_sub(before_solve);
             let size = if budget.affords(Cost(GUIDED_SOLVES_LEFT.saturating_mul(solve_cost))) {
                 StepSize::Guided
             } else {
                 StepSize::All
             };
-            let changes = kkt::update(sp, ws, plan, &self.kkt, tol, size);
+            let mut next = before;
+            let changes = kkt::update(sp, &mut next, plan, &self.kkt, tol, size);
+            // Above the highest stage the step changes, a half-plane turns only by more than
+            // the stationarity tolerance ([`DEFER_TURN`]), so that the next solve keeps those
+            // stages' factors.
+            let defer_from = before.changed_stages(&next).map_or(N, |(_, high)| high + 1);
+            let turned = turn(ws, lin, plan, tol, defer_from);
+            *ws = next;
             take_new_half_planes(ws, &before, lin, plan);
             if logged {
                 self.record_step(&before, ws);
@@ -643,19 +648,31 @@ fn take_new_half_planes<T: Real, const N: usize>(
 /// loses nothing and lets the next solve keep the factors of the stages above it.
 const KEEP_HALF_PLANE: f64 = 1e-2;
 
+/// Above the highest stage a working-set step changes, a held half-plane is turned only if its
+/// normal moves by more than this fraction of the stationarity tolerance. A turn there would
+/// make the next solve refactor every stage below it (a disc held at the horizon's last stage
+/// turns a little on every round); one this small can wait for a round that changes no limit,
+/// which turns on the kept factors ([`PlanSolver::resolve_turned`]).
+const DEFER_TURN: f64 = 1.0;
+
 /// Turns the half-planes of the held disc stages to the plan's braking points (and their
 /// curvature weights to the new multipliers), except where the turn is below
-/// [`KEEP_HALF_PLANE`]; true if a normal moved by more than the stationarity tolerance (then
-/// another round is worth it).
+/// [`KEEP_HALF_PLANE`] (from stage `defer_from` on: below [`DEFER_TURN`]); true if a normal
+/// moved by more than the stationarity tolerance (then another round is worth it).
 fn turn<T: Real, const N: usize>(
     ws: &WorkingSet<N>,
     lin: &mut DiscLinearization<T, N>,
     plan: &Plan<T, N>,
     tol: &KktTolerances<T>,
+    defer_from: usize,
 ) -> bool {
     let mut moved = false;
-    let keep = tol.stationarity * T::of(KEEP_HALF_PLANE);
     for k in 0..N {
+        let keep = if k >= defer_from {
+            tol.stationarity * T::of(DEFER_TURN)
+        } else {
+            tol.stationarity * T::of(KEEP_HALF_PLANE)
+        };
         if !ws.disc[k] {
             continue;
         }
