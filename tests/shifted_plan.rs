@@ -173,12 +173,18 @@ fn a_solved_plan_shifted_is_its_own_prediction_and_a_plan_that_crosses_a_limit_i
     };
     let mut kept = LastInputs::<f64, N>::default();
     let mut plan = Plan::default();
+    // The limits to 1e-9 of each, with no absolute allowance: what `worst_violation` checks.
+    let relative = KktTolerances {
+        primal: 1e-9,
+        certified_violation: 0.0,
+        ..KktTolerances::for_precision()
+    };
     assert!(
-        !kept.shifted_into(&sp, &chain, 1e-9, 0.0, &mut plan),
+        !kept.shifted_into(&sp, &chain, &relative, &mut plan),
         "nothing kept yet"
     );
     kept.keep(&u, [u[0][0], u[1][0]], true);
-    assert!(kept.shifted_into(&sp, &chain, 1e-9, 0.0, &mut plan));
+    assert!(kept.shifted_into(&sp, &chain, &relative, &mut plan));
     for ax in 0..AXES {
         for k in 0..N - 1 {
             assert_eq!(plan.u[ax][k], u[ax][k + 1]);
@@ -198,7 +204,7 @@ fn a_solved_plan_shifted_is_its_own_prediction_and_a_plan_that_crosses_a_limit_i
         washout: washout_weights(&p, &x2),
         ..sp
     };
-    let verdict = kept.shifted_into(&sp2, &chain, 1e-9, 0.0, &mut plan);
+    let verdict = kept.shifted_into(&sp2, &chain, &relative, &mut plan);
     for ax in 0..AXES {
         for k in 0..N - 2 {
             assert_eq!(plan.u[ax][k], u[ax][k + 2]);
@@ -211,12 +217,12 @@ fn a_solved_plan_shifted_is_its_own_prediction_and_a_plan_that_crosses_a_limit_i
         pushed[0][k][0] = 40.0;
     }
     kept.keep(&pushed, [pushed[0][0], pushed[1][0]], true);
-    assert!(!kept.shifted_into(&sp, &chain, 1e-9, 0.0, &mut plan));
+    assert!(!kept.shifted_into(&sp, &chain, &relative, &mut plan));
     assert!(worst_violation(&p, &x0, &plan.u, 0.0) > 1e-9);
     kept.keep(&u, [u[0][0], u[1][0]], true);
     kept.forget();
     assert!(
-        !kept.shifted_into(&sp, &chain, 1e-9, 0.0, &mut plan),
+        !kept.shifted_into(&sp, &chain, &relative, &mut plan),
         "forgotten"
     );
 }

@@ -359,9 +359,8 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
                     // The best feasible plan, moved toward the refinement's last one where
                     // the work held back pays for it.
                     if budget.take(shifted_plan_cost(N)) {
-                        let kkt = &self.settings.kkt;
-                        let within = (kkt.primal, kkt.certified_violation);
-                        self.refinement.blend_best_toward_last(&sp, within);
+                        self.refinement
+                            .blend_best_toward_last(&sp, &self.settings.kkt);
                     }
                     self.source = Source::Best;
                     StepStatus::Suboptimal
@@ -552,20 +551,16 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         if !budget.take(shifted_plan_cost(N)) {
             return false;
         }
-        let (last, chain) = (&self.last_inputs, &self.chain);
-        let (primal, absolute) = (
-            self.settings.kkt.primal,
-            self.settings.kkt.certified_violation,
-        );
+        let (last, chain, tol) = (&self.last_inputs, &self.chain, &self.settings.kkt);
         self.refinement.offer_feasible(sp, |plan, solved| {
-            if !last.shifted_into(sp, chain, primal, absolute, plan) {
+            if !last.shifted_into(sp, chain, tol, plan) {
                 return false;
             }
             // The blend holds the limits but for its rounding, which the check bounds.
             let t = solved.map_or(T::ZERO, |solved| {
                 shifted_plan::blend_toward(sp, plan, solved)
             });
-            t == T::ZERO || shifted_plan::holds_limits(sp, plan, primal, absolute)
+            t == T::ZERO || shifted_plan::holds_limits(sp, plan, tol)
         })
     }
 

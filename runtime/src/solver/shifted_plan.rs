@@ -16,6 +16,7 @@
 //! dynamics are linear, so every plan between them is a plan, and the limits are convex.
 
 use super::dense::ChainModel;
+use super::kkt::KktTolerances;
 use super::plan::Plan;
 use super::safe_command;
 use super::stage_problem::{StageProblem, DISC};
@@ -63,17 +64,15 @@ impl<T: Real, const N: usize> LastInputs<T, N> {
     }
 
     /// The shifted plan from this step's measured state into `plan` (inputs, states and
-    /// rows; no multipliers); true if it holds every hard limit at every stage to
-    /// `primal` (a fraction of each limit, as [`super::kkt::KktTolerances::primal`]) or
-    /// `absolute` (in its unit, as `certified_violation`), whichever is larger. The
+    /// rows; no multipliers); true if it holds every hard limit at every stage to what a
+    /// solved plan may cross it by ([`holds_limits`]). The
     /// kept plan's inputs from its stage `age` on come first; each stage after them repeats
     /// the last input, limited to the next state's limits.
     pub fn shifted_into(
         &self,
         sp: &StageProblem<'_, '_, T, N>,
         chain: &ChainModel<T>,
-        primal: T,
-        absolute: T,
+        tol: &KktTolerances<T>,
         plan: &mut Plan<T, N>,
     ) -> bool {
         let age = self.age;
@@ -101,7 +100,7 @@ impl<T: Real, const N: usize> LastInputs<T, N> {
             }
             plan.nu[k] = T::ZERO;
         }
-        holds_limits(sp, plan, primal, absolute)
+        holds_limits(sp, plan, tol)
     }
 }
 
@@ -151,19 +150,17 @@ pub fn blend_toward<T: Real, const N: usize>(
     t
 }
 
-/// Whether every hard box row and the disc of `plan` hold at every stage to `primal` (a
-/// fraction of each limit) or to `absolute` (in the limit's unit), whichever is larger: what
-/// a solved plan may cross a limit by ([`super::kkt::KktTolerances`]' `primal` and
-/// `certified_violation`), so that the shifted plan of a solved step holds. In soft
+/// Whether every hard box row and the disc of `plan` hold at every stage to what a solved
+/// plan may cross a limit by: `tol.primal` of the limit or `tol.certified_violation` in its
+/// unit, whichever is larger (so that the shifted plan of a solved step holds). In soft
 /// tilt-rate mode the threshold is not a limit.
 pub fn holds_limits<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
     plan: &Plan<T, N>,
-    primal: T,
-    absolute: T,
+    tol: &KktTolerances<T>,
 ) -> bool {
     let rows = &sp.p.rows;
-    let within = |bound: T| bound + (bound * primal).max(absolute);
+    let within = |bound: T| bound + (bound * tol.primal).max(tol.certified_violation);
     let disc = within(rows[DISC].bound);
     let boxes: [T; DISC] = core::array::from_fn(|r| within(rows[r].bound));
     (0..N).all(|k| {

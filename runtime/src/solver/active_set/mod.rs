@@ -243,14 +243,14 @@ impl<T: Real, const N: usize> Refinement<T, N> {
 
     /// Moves a copy of the step's best feasible plan toward the current plan, where that is
     /// this step's and crosses a limit, as far as every limit holds ([`blend_toward`]), and
-    /// makes the blend the best plan if it costs less (`within`: the check's relative primal
-    /// tolerance and its certified violation, as [`holds_limits`] takes them). For a step
-    /// cut short: the current plan is the refinement's latest guess at the optimum, and the
-    /// best feasible plan may be rounds older.
+    /// makes the blend the best plan if it costs less (limits held to `tol` as
+    /// [`holds_limits`] holds them). For a step cut short: the current plan is the
+    /// refinement's latest guess at the optimum, and the best feasible plan may be rounds
+    /// older.
     pub fn blend_best_toward_last(
         &mut self,
         sp: &StageProblem<'_, '_, T, N>,
-        within: (T, T),
+        tol: &KktTolerances<T>,
     ) -> bool {
         let Some((b, _)) = self.best else {
             return false;
@@ -263,7 +263,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         let (current, plan) = two_plans(&mut self.plans, self.current, slot);
         let t = blend_toward(sp, plan, current);
         // The blend holds the limits but for its rounding, which the check bounds.
-        t > T::ZERO && holds_limits(sp, plan, within.0, within.1) && self.offer_best(sp, slot)
+        t > T::ZERO && holds_limits(sp, plan, tol) && self.offer_best(sp, slot)
     }
 
     /// A buffer that is neither the current plan nor the best one.
@@ -504,6 +504,9 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             }
             let plan = &self.plans[self.current];
             let before = *ws;
+            // The guided step where the budget leaves room for the rounds it may take; else
+            // the plain one, whose next plan more often holds every limit (a step cut short
+            // applies the best such plan).
             let solve_cost = budget.spent().0.saturating_sub(before_solve);
             let size = if budget.affords(Cost(GUIDED_SOLVES_LEFT.saturating_mul(solve_cost))) {
                 StepSize::Guided
@@ -667,12 +670,12 @@ fn turn<T: Real, const N: usize>(
     defer_from: usize,
 ) -> bool {
     let mut moved = false;
+    let (keep, deferred) = (
+        tol.stationarity * T::of(KEEP_HALF_PLANE),
+        tol.stationarity * T::of(DEFER_TURN),
+    );
     for k in 0..N {
-        let keep = if k >= defer_from {
-            tol.stationarity * T::of(DEFER_TURN)
-        } else {
-            tol.stationarity * T::of(KEEP_HALF_PLANE)
-        };
+        let keep = if k >= defer_from { deferred } else { keep };
         if !ws.disc[k] {
             continue;
         }
