@@ -324,8 +324,9 @@ typedef struct McaSettings {
   uint32_t rounds;
   /**
    * Work budget per step, in work units (one stage of a one-axis Riccati factorization;
-   * about 1.7 k instructions on x86-64, 2.4 k on a Cortex-M4F); `UINT32_MAX` for none.
-   * Default: the tuning's deadline × `budget_share` × `units_per_us` (16 000 at 10 ms).
+   * about 1.3 k instructions on x86-64 in f64, at most 1.5 k on a Cortex-M4F in f32);
+   * `UINT32_MAX` for none. Default: the tuning's deadline × `budget_share` ×
+   * `units_per_us` (20 000 at 10 ms).
    */
   uint32_t work_budget;
   /**

@@ -148,8 +148,9 @@ pub struct McaSettings {
     /// Plan solves of one exact refinement at most, ≥ 1. Default: the tuning's (40).
     pub rounds: u32,
     /// Work budget per step, in work units (one stage of a one-axis Riccati factorization;
-    /// about 1.7 k instructions on x86-64, 2.4 k on a Cortex-M4F); `UINT32_MAX` for none.
-    /// Default: the tuning's deadline × `budget_share` × `units_per_us` (16 000 at 10 ms).
+    /// about 1.3 k instructions on x86-64 in f64, at most 1.5 k on a Cortex-M4F in f32);
+    /// `UINT32_MAX` for none. Default: the tuning's deadline × `budget_share` ×
+    /// `units_per_us` (20 000 at 10 ms).
     pub work_budget: u32,
     /// ADMM's iteration cap per step, ≥ 1. Default: the tuning's (2 000).
     pub admm_max_iter: u32,

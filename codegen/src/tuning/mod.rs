@@ -400,9 +400,9 @@ pub struct GeneratedSolver {
     pub budget_share: f64,
     /// The target's speed in work units per µs (a unit is one stage of a one-axis Riccati
     /// factorization, `mca_runtime::solver::budget`); set it at or below the least
-    /// units/µs `mca bench` reports on the target. Default 2 (the project's 2-core x86-64
-    /// machine measured 1.7–2.2: with the default share a step at the budget ends by
-    /// 9.5 ms of a 10 ms deadline).
+    /// units/µs `mca bench` reports on the target. Default 2.5, below the least the project's
+    /// 2-core x86-64 machine measures (README, "Speed and the worst case"), so that with the
+    /// default share a step at the budget ends within the deadline there.
     pub units_per_us: f64,
 }
 
@@ -425,7 +425,7 @@ impl Default for GeneratedSolver {
             alpha: s.admm.alpha,
             polish: s.refine_admm,
             budget_share: 0.8,
-            units_per_us: 2.0,
+            units_per_us: 2.5,
         }
     }
 }

@@ -71,13 +71,9 @@ impl<const N: usize> WorkingSet<N> {
 
     /// Number of held limits (box rows and disc stages).
     pub fn len(&self) -> usize {
-        let rows = self
-            .side
-            .iter()
-            .flatten()
-            .map(|r| r.iter().filter(|s| **s != 0).count())
-            .sum::<usize>();
-        rows + self.disc.iter().filter(|d| **d).count()
+        // One flat count over the sides (the disc column is always 0), which vectorises.
+        let rows = self.side.as_flattened().as_flattened();
+        rows.iter().filter(|s| **s != 0).count() + self.disc.iter().filter(|d| **d).count()
     }
 
     /// Whether no limit is held.
