@@ -3,7 +3,7 @@
 //! `cargo run --release --example hybrid_probe -- SCENARIO N ALG [EVERY] [soft]`
 //!
 //! Environment: `SCALE`, `BUDGET`, `MODE` (admm | admm_only), `TOL_P`/`TOL_D`/`TOL_S` (KKT
-//! tolerances), `SHOW=n` (print the rounds of some steps that took n solves or more),
+//! tolerances), `REF_EPS` (Clarabel's tolerance for the comparison), `SHOW=n` (print the rounds of some steps that took n solves or more),
 //! `REPEAT=r` (each step's time is the least of r runs from the same state), `CSV=path` (one
 //! row per step: time, work units and what they were charged for); with `F32=1` the f32
 //! solver; `SHOW_AT=i` prints the rounds of step i (each with its residuals, the backward-pass
@@ -269,7 +269,11 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
                 .collect();
             let qp = form.condensed(&input);
             let z = mca::export::full_solution(&form, &input, &plan);
-            let rs = reference_solver::solve_qp(&qp, &tuning.reference_solver);
+            let mut reference = tuning.reference_solver.clone();
+            if let Some(eps) = env_num::<f64>("REF_EPS") {
+                reference.eps = eps;
+            }
+            let rs = reference_solver::solve_qp(&qp, &reference);
             let obj = qp.objective(&z);
             // The measure: relative beyond Clarabel's 1e-9 absolute.
             let gap = ((obj - rs.objective).abs() - 1e-9).max(0.0) / rs.objective.abs().max(1e-12);
@@ -277,7 +281,13 @@ fn run<const N: usize>(name: &str, alg: Algorithm, every: usize, soft: bool) {
             tally.worst_gap = tally.worst_gap.max(gap.abs());
             tally.worst_viol = tally.worst_viol.max(viol);
             if gap > 1e-6 || viol > 1e-7 {
-                println!("step {i}: gap {gap:.2e} viol {viol:.2e} ref {:?} obj {obj:.6e} ref {:.6e} path {:?}", rs.status, rs.objective, step.stats.path);
+                println!(
+                    "step {i}: gap {gap:.2e} viol {viol:.2e} ref {:?} obj {obj:.6e} ref {:.6e} ref viol {:.2e} path {:?}",
+                    rs.status,
+                    rs.objective,
+                    qp.max_violation(&rs.z),
+                    step.stats.path
+                );
             }
         }
         plant.step(step.command);
