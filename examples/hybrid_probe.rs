@@ -3,10 +3,10 @@
 //! `cargo run --release --example hybrid_probe -- SCENARIO N ALG [EVERY] [soft]`
 //!
 //! Environment: `SCALE`, `BUDGET`, `MODE` (admm | admm_only), `TOL_P`/`TOL_D`/`TOL_S` (KKT
-//! tolerances), `REF_EPS` (Clarabel's tolerance for the comparison), `SHOW=n` (print the rounds of some steps that took n solves or more),
-//! `REPEAT=r` (each step's time is the least of r runs from the same state), `CSV=path` (one
-//! row per step: time, work units and what they were charged for); with `F32=1` the f32
-//! solver; `SHOW_AT=i` prints the rounds of step i (each with its residuals, the backward-pass
+//! tolerances), `REF_EPS` (Clarabel's tolerance for the comparison), `SHOW=n` (print the
+//! rounds of some steps that took n solves or more), `REPEAT=r` (each step's time is the
+//! least of r runs from the same state), `CSV=path` (one row per step: time, work units and
+//! what they were charged for); with `F32=1` the f32 solver; `SHOW_AT=i` prints the rounds of step i (each with its residuals, the backward-pass
 //! stages its solve ran and the stages the working-set step from it changed).
 use mca::plant::{ModelPlant, Plant};
 use mca::{reference_solver, scenario, split};

@@ -71,7 +71,7 @@ impl<const N: usize> WorkingSet<N> {
 
     /// Number of held limits (box rows and disc stages).
     pub fn len(&self) -> usize {
-        // One flat count over the sides (the disc column is always 0), which vectorises.
+        // One count over the flattened sides (every column, as the nested count was).
         let rows = self.side.as_flattened().as_flattened();
         rows.iter().filter(|s| **s != 0).count() + self.disc.iter().filter(|d| **d).count()
     }

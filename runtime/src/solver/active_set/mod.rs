@@ -670,12 +670,16 @@ fn turn<T: Real, const N: usize>(
     defer_from: usize,
 ) -> bool {
     let mut moved = false;
-    let (keep, deferred) = (
+    let (keep_below, keep_deferred) = (
         tol.stationarity * T::of(KEEP_HALF_PLANE),
         tol.stationarity * T::of(DEFER_TURN),
     );
     for k in 0..N {
-        let keep = if k >= defer_from { deferred } else { keep };
+        let keep = if k >= defer_from {
+            keep_deferred
+        } else {
+            keep_below
+        };
         if !ws.disc[k] {
             continue;
         }
