@@ -25,6 +25,10 @@ pub trait Real:
     const ONE: Self;
     /// The machine epsilon (the gap between 1 and the next value).
     const EPSILON: Self;
+    /// Whether the target has two-lane vector arithmetic for this type (SSE2 on x86-64, NEON
+    /// on AArch64), so that a kernel pays for computing a few entries it does not need to
+    /// run its rows in pairs; a Cortex-M4F has none, and runs the exact triangle.
+    const PAIRS: bool = cfg!(any(target_arch = "x86_64", target_arch = "aarch64"));
     /// Converts a generator constant (rounding to nearest for `f32`).
     fn of(x: f64) -> Self;
     /// Widens to `f64` (exact for both types).

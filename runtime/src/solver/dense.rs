@@ -85,26 +85,51 @@ impl<T: Real> ChainModel<T> {
 }
 
 impl<T: Real> ChainModel<T> {
-    /// The upper triangle (j ≥ i) of `Aᵀ P A` into `out`, for any `P`; its lower triangle is
-    /// left as it was. The rows of `P A` are formed a chain (three rows) at a time, so no
-    /// S×S temporary is built and copied.
+    /// The upper triangle (j ≥ i) of `Aᵀ P A` into `out`, for a symmetric `P` of which only
+    /// the upper triangle is read; the lower triangle of `out` is left as it was. The rows of
+    /// `P A` are formed a chain (three rows) at a time, over the columns from that chain on
+    /// (the only ones the upper triangle needs), so no S×S temporary is built and copied.
     #[inline]
     pub fn at_p_a_upper_into<const S: usize>(&self, p: &[[T; S]; S], out: &mut [[T; S]; S]) {
         let a = &self.a;
         for c in 0..S / 3 {
             let o = 3 * c;
-            let x0 = self.phi_a(&p[o]);
-            let x1 = self.phi_a(&p[o + 1]);
-            let x2 = self.phi_a(&p[o + 2]);
-            // The chain's own 3×3 block, then its three rows to the right together (one
-            // loop: no row copied on its own, which would be a `memcpy` call).
-            out[o][o] = x0[o];
-            out[o][o + 1] = x0[o + 1];
-            out[o + 1][o + 1] = a[0][1] * x0[o + 1] + x1[o + 1];
-            for j in o + 2..S {
-                out[o][j] = x0[j];
-                out[o + 1][j] = a[0][1] * x0[j] + x1[j];
-                out[o + 2][j] = a[0][2] * x0[j] + a[1][2] * x1[j] + x2[j];
+            // The chain's own 3×3 block of P, its lower part read from the upper one.
+            let d = [
+                [p[o][o], p[o][o + 1], p[o][o + 2]],
+                [p[o][o + 1], p[o + 1][o + 1], p[o + 1][o + 2]],
+                [p[o][o + 2], p[o + 1][o + 2], p[o + 2][o + 2]],
+            ];
+            // Rows of that block times the chain's A (`φ A` on one chain).
+            let x: [[T; 3]; 3] = core::array::from_fn(|l| {
+                let r = &d[l];
+                [
+                    r[0],
+                    r[0] * a[0][1] + r[1],
+                    r[0] * a[0][2] + r[1] * a[1][2] + r[2],
+                ]
+            });
+            out[o][o] = x[0][0];
+            out[o][o + 1] = x[0][1];
+            out[o + 1][o + 1] = a[0][1] * x[0][1] + x[1][1];
+            out[o][o + 2] = x[0][2];
+            out[o + 1][o + 2] = a[0][1] * x[0][2] + x[1][2];
+            out[o + 2][o + 2] = a[0][2] * x[0][2] + a[1][2] * x[1][2] + x[2][2];
+            // The three rows to the right, one later chain at a time.
+            for c2 in c + 1..S / 3 {
+                let o2 = 3 * c2;
+                for (j, jj) in (o2..o2 + 3).zip(0..3) {
+                    // (P A) on column j of a later chain: φ A of the row's block there.
+                    let pa = |i: usize| match jj {
+                        0 => p[i][o2],
+                        1 => p[i][o2] * a[0][1] + p[i][o2 + 1],
+                        _ => p[i][o2] * a[0][2] + p[i][o2 + 1] * a[1][2] + p[i][o2 + 2],
+                    };
+                    let (x0, x1, x2) = (pa(o), pa(o + 1), pa(o + 2));
+                    out[o][j] = x0;
+                    out[o + 1][j] = a[0][1] * x0 + x1;
+                    out[o + 2][j] = a[0][2] * x0 + a[1][2] * x1 + x2;
+                }
             }
         }
     }

@@ -356,10 +356,11 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
                         let n = lin.normal[k];
                         let tau = both([-n[1], n[0]]);
                         let kappa = lin.kappa[k];
-                        // τ is nonzero on the translational chains only.
+                        // τ is nonzero on the translational chains only (the upper
+                        // triangle, as the backward pass reads it).
                         for i in (0..JOINT_X).filter(|&i| tau[i] != T::ZERO) {
                             let kt = kappa * tau[i];
-                            for j in (0..JOINT_X).filter(|&j| tau[j] != T::ZERO) {
+                            for j in (i..JOINT_X).filter(|&j| tau[j] != T::ZERO) {
                                 q[i][j] += kt * tau[j];
                             }
                         }

@@ -63,8 +63,8 @@ pub struct TrackingTerms<T> {
     pub output: [SparseOutput<T>; OUTPUTS],
     /// How many there are.
     pub outputs: usize,
-    /// The nonzero entries `(i, j, H_ij)` of the Hessian `H = Σ_o W_o c_o c_oᵀ`, row by row
-    /// (first `entries`).
+    /// The nonzero entries `(i, j, H_ij)` of the upper triangle (j ≥ i) of the Hessian
+    /// `H = Σ_o W_o c_o c_oᵀ`, row by row (first `entries`): the backward pass reads no other.
     pub hessian: [(u8, u8, T); NX * NX],
     /// How many there are.
     pub entries: usize,
@@ -101,7 +101,12 @@ impl<T: Real> TrackingTerms<T> {
             }
         }
         for (i, row) in h.iter().enumerate() {
-            for (j, &v) in row.iter().enumerate().filter(|(_, v)| **v != T::ZERO) {
+            for (j, &v) in row
+                .iter()
+                .enumerate()
+                .skip(i)
+                .filter(|(_, v)| **v != T::ZERO)
+            {
                 terms.hessian[terms.entries] = (i as u8, j as u8, v);
                 terms.entries += 1;
             }
@@ -117,6 +122,7 @@ impl<T: Real> TrackingTerms<T> {
 
 impl<T: Real> SparseOutput<T> {
     /// `c·x`.
+    #[inline(always)]
     fn value(&self, x: &[T; NX]) -> T {
         let mut v = T::ZERO;
         for (&i, &c) in self.index.iter().zip(&self.c).take(self.len) {
@@ -136,6 +142,7 @@ pub fn washout_weights<T: Real>(p: &Problem<'_, T>, x0: &[[T; NX]; AXES]) -> [(T
 
 impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
     /// Row r's functional on the axis state `[s, v, a, θ, ω, α]`.
+    #[inline(always)]
     pub fn row_vector(&self, r: usize) -> [T; NX] {
         let spec = &self.p.rows[r];
         let o = 3 * spec.chain.index();
@@ -145,16 +152,19 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
     }
 
     /// The slack weight `2/N·w_δ`.
+    #[inline(always)]
     pub fn w_delta(&self) -> T {
         self.p.stage_scale * self.p.w_delta
     }
 
     /// Whether row r is a hard limit in this step (every box row but a soft ω; not the disc).
+    #[inline(always)]
     pub fn is_hard_box(&self, r: usize) -> bool {
         r != DISC && !(self.soft && r == OMEGA)
     }
 
     /// The reference of output o's target at stage k.
+    #[inline(always)]
     fn reference(&self, ax: usize, target: Target, k: usize) -> T {
         match target {
             Target::F => self.refs.f[ax][k],
@@ -164,7 +174,8 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
     }
 
     /// Adds the smooth stage cost of x_{k+1} of axis `ax` (tracking and washout, and the
-    /// soft tilt-rate penalty on `soft_side`) to the block matrices at state offset `o`.
+    /// soft tilt-rate penalty on `soft_side`) to the block matrices at state offset `o`: to
+    /// the upper triangle (j ≥ i) of `q`, the only part the backward pass reads.
     pub fn add_stage_cost<const S: usize>(
         &self,
         ax: usize,
@@ -185,7 +196,7 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
             let c = self.row_vector(OMEGA);
             let w = self.w_delta();
             for i in 0..NX {
-                for j in 0..NX {
+                for j in i..NX {
                     q[o + i][o + j] += w * c[i] * c[j];
                 }
             }

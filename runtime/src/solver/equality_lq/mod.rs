@@ -151,8 +151,8 @@ impl<T: Real> Tolerances<T> {
 /// resume at stage k − 1 when only the stages before k changed.
 #[derive(Clone, Copy, Debug)]
 struct CostToGo<T, const S: usize> {
-    /// `P` of `W_k(x) = ½xᵀPx + pᵀx`, its upper triangle (j ≥ i) only: it is read only where a
-    /// pass resumes, once, while the pass stores every entry of every stage's `P`.
+    /// `P` of `W_k(x) = ½xᵀPx + pᵀx`, its upper triangle (j ≥ i) only, as every kernel of the
+    /// pass reads it.
     p: [[T; S]; S],
     /// `p`.
     pv: [T; S],
@@ -206,7 +206,8 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize> De
 impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
     EqualityLq<T, N, S, M, P>
 {
-    /// The backward pass. `cost(k, Q, q)` adds the stage cost of x_{k+1} to `Q`, `q`;
+    /// The backward pass. `cost(k, Q, q)` adds the stage cost of x_{k+1} to `Q` (its upper
+    /// triangle, j ≥ i: the only part read; the cost-to-go is kept as that triangle), `q`;
     /// `equalities(k, list)` fills stage k's equalities; `r` is the diagonal of R.
     pub fn factor(
         &mut self,
@@ -248,7 +249,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
     ) -> Result<(), LqError> {
         let top = self.restart_stage(top);
         let (mut pm, mut pv) = match self.to_go.get(top + 1) {
-            Some(c) => (mirrored_upper(&c.p), c.pv),
+            Some(c) => (c.p, c.pv),
             None => ([[T::ZERO; S]; S], [T::ZERO; S]),
         };
         let mut carried: Equalities<T, S, P> = Equalities::default();
@@ -458,17 +459,6 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
         }
         Ok(())
     }
-}
-
-/// The symmetric matrix whose upper triangle (j ≥ i) is that of `p`.
-fn mirrored_upper<T: Real, const S: usize>(p: &[[T; S]; S]) -> [[T; S]; S] {
-    let mut m = *p;
-    for i in 0..S {
-        for j in 0..i {
-            m[i][j] = p[j][i];
-        }
-    }
-    m
 }
 
 #[cfg(test)]

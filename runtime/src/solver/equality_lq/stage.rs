@@ -67,8 +67,8 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<
 
 impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> {
     /// The stage problem in the inputs: `H = R + BᵀPB = L Lᵀ`, `G = BᵀPA`, `h = Bᵀp`, and
-    /// `W = L⁻¹G`, `w = L⁻¹h` (all kept). Row m of `BᵀP` combines three rows of P
-    /// (symmetric), so it is built row-wise.
+    /// `W = L⁻¹G`, `w = L⁻¹h` (all kept). Row m of `BᵀP` combines rows 3m..3m+3 of P, read
+    /// from its upper triangle (the only part kept).
     #[inline(always)]
     pub(super) fn factor_inputs(
         &mut self,
@@ -80,7 +80,16 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
         let b = &chain.b;
         let mut h = [[T::ZERO; M]; M];
         for m in 0..M {
-            let (r0, r1, r2) = (&pm[3 * m], &pm[3 * m + 1], &pm[3 * m + 2]);
+            // Rows 3m..3m+3 of P from its upper triangle (the loops unroll, so each entry's
+            // side is known when compiled).
+            let mut rows = [[T::ZERO; S]; 3];
+            for (l, row) in rows.iter_mut().enumerate() {
+                let i = 3 * m + l;
+                for (j, v) in row.iter_mut().enumerate() {
+                    *v = if i <= j { pm[i][j] } else { pm[j][i] };
+                }
+            }
+            let [r0, r1, r2] = &rows;
             let mut btp = [T::ZERO; S];
             for j in 0..S {
                 btp[j] = b[0] * r0[j] + b[1] * r1[j] + b[2] * r2[j];
@@ -206,8 +215,8 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Stage<T, S, M, P> 
     }
 
     /// The cost-to-go of x_k into `out`: `P' = AᵀPA − WᵀW + YᵀY` (its upper triangle), and
-    /// its linear part ([`Stage::linear_to_go`]). `P'` is also written whole over `pm` (the
-    /// next stage's P, read first), where the stage before starts from it.
+    /// its linear part ([`Stage::linear_to_go`]). The upper triangle of `P'` is also written
+    /// over `pm`'s (the next stage's P, read first), where the stage before starts from it.
     #[inline(always)]
     pub(super) fn cost_to_go(
         &self,
@@ -259,7 +268,7 @@ fn norm<T: Real, const K: usize>(v: &[T; K]) -> T {
 }
 
 /// `P ← P − WᵀW + YᵀY` on the upper triangle of `P` (`AᵀPA` there), and the result written
-/// whole over `copy` too (three stores per entry cost less than copying the matrix
+/// over `copy`'s upper triangle too (two stores per entry cost less than copying the matrix
 /// afterwards, a `memcpy` call on a Cortex-M4); Y's first `Q` rows (Q =
 /// the stage's pivots, at most M). A constant `Q`, so every
 /// entry's sums are unrolled: a loop over the pivots inside every entry costs more than its
@@ -272,6 +281,9 @@ fn downdate_upper<T: Real, const S: usize, const M: usize, const Q: usize>(
     copy: &mut [[T; S]; S],
 ) {
     let y = &y[..Q.min(M)];
+    if T::PAIRS {
+        return downdate_upper_pairs::<T, S, M, Q>(p, w, y, copy);
+    }
     for a in 0..S {
         for b in a..S {
             let mut v = p[a][b];
@@ -283,7 +295,42 @@ fn downdate_upper<T: Real, const S: usize, const M: usize, const Q: usize>(
             }
             p[a][b] = v;
             copy[a][b] = v;
-            copy[b][a] = v;
+        }
+    }
+}
+
+/// [`downdate_upper`] in pairs of entries: row a from column `a & !1` on, so that the pairs
+/// sit on even columns and the vectoriser makes one two-lane operation of each pair's. Each
+/// entry's sums are the scalar kernel's, in its order, so the upper triangle is the same bit
+/// for bit; the one entry left of the diagonal on odd rows lands in the lower triangle, which
+/// nothing reads.
+#[inline(always)]
+fn downdate_upper_pairs<T: Real, const S: usize, const M: usize, const Q: usize>(
+    p: &mut [[T; S]; S],
+    w: &[[T; S]; M],
+    y: &[[T; S]],
+    copy: &mut [[T; S]; S],
+) {
+    for a in 0..S {
+        let a0 = a & !1;
+        let wa: [T; M] = core::array::from_fn(|m| w[m][a]);
+        let ya: [T; M] = core::array::from_fn(|i| if i < Q { y[i][a] } else { T::ZERO });
+        let rows = p[a][a0..]
+            .chunks_exact_mut(2)
+            .zip(copy[a][a0..].chunks_exact_mut(2));
+        for (j, (pv, cv)) in rows.enumerate() {
+            let b = a0 + 2 * j;
+            let mut v = [pv[0], pv[1]];
+            for m in 0..M {
+                v[0] -= wa[m] * w[m][b];
+                v[1] -= wa[m] * w[m][b + 1];
+            }
+            for i in 0..Q.min(M) {
+                v[0] += ya[i] * y[i][b];
+                v[1] += ya[i] * y[i][b + 1];
+            }
+            (pv[0], pv[1]) = (v[0], v[1]);
+            (cv[0], cv[1]) = (v[0], v[1]);
         }
     }
 }
