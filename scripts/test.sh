@@ -12,7 +12,8 @@ cargo fmt --all -- --check
 (cd firmware && cargo fmt -- --check)
 # tests/firmware.rs runs scripts/firmware.sh, which installs the thumbv7em-none-eabihf target,
 # qemu-system-arm and binutils-arm-none-eabi when they are missing.
-# Release profile: the closed-loop tests solve tens of thousands of QPs. The `osqp` feature
-# adds OSQP to the benchmark (and builds its C sources: the reason for cmake above).
-cargo test --release --workspace --all-targets --features mca/osqp
-cargo test --release --workspace --doc --features mca/osqp
+# The `suite` profile (Cargo.toml: the release profile's optimisation, without its fat LTO):
+# the closed-loop tests solve tens of thousands of QPs. The `osqp` feature adds OSQP to the
+# benchmark (and builds its C sources: the reason for cmake above).
+cargo test --profile suite --workspace --all-targets --features mca/osqp
+cargo test --profile suite --workspace --doc --features mca/osqp
