@@ -135,16 +135,39 @@ impl<T: Real> ChainModel<T> {
     }
 }
 
+/// A Cholesky factor `L Lᵀ = H` with the reciprocals of its pivots: each row of a
+/// substitution multiplies by a kept `1 / L_ii` instead of dividing (a division costs several
+/// multiplications; the result is the same bit for bit, the substitutions having always
+/// multiplied by that reciprocal).
+#[derive(Clone, Copy, Debug)]
+pub struct Cholesky<T, const M: usize> {
+    /// L, lower triangular (its entries past the factored block zero).
+    pub l: [[T; M]; M],
+    /// `1 / L_ii` for the factored block's rows.
+    pub inv_diag: [T; M],
+}
+
+impl<T: Real, const M: usize> Default for Cholesky<T, M> {
+    fn default() -> Self {
+        Self {
+            l: [[T::ZERO; M]; M],
+            inv_diag: [T::ZERO; M],
+        }
+    }
+}
+
 /// The Cholesky factor L (lower triangular, `L Lᵀ = H`) of the leading `n×n` block of a
-/// symmetric positive definite matrix, written into `l` (its other entries zero); false if
-/// that block is not positive definite, `l` then partly written. Written in place: a returned
-/// factor is copied into its keeper, which on a Cortex-M4 is a library `memcpy` call.
+/// symmetric positive definite matrix, written into `f` (L's other entries zero) with its
+/// pivots' reciprocals; false if that block is not positive definite, `f` then partly
+/// written. Written in place: a returned factor is copied into its keeper, which on a
+/// Cortex-M4 is a library `memcpy` call.
 #[inline(always)]
 pub fn cholesky_into<T: Real, const M: usize>(
     h: &[[T; M]; M],
     n: usize,
-    l: &mut [[T; M]; M],
+    f: &mut Cholesky<T, M>,
 ) -> bool {
+    let l = &mut f.l;
     *l = [[T::ZERO; M]; M];
     for i in 0..n {
         for j in 0..=i {
@@ -162,16 +185,20 @@ pub fn cholesky_into<T: Real, const M: usize>(
             }
         }
     }
+    for i in 0..n {
+        f.inv_diag[i] = T::ONE / l[i][i];
+    }
     true
 }
 
 /// `X ← L⁻¹ X` for the leading `n` rows (forward substitution, L lower triangular).
 #[inline(always)]
 pub fn solve_lower<T: Real, const M: usize, const S: usize>(
-    l: &[[T; M]; M],
+    factor: &Cholesky<T, M>,
     n: usize,
     x: &mut [[T; S]; M],
 ) {
+    let l = &factor.l;
     for i in 0..n {
         for k in 0..i {
             let f = l[i][k];
@@ -180,7 +207,7 @@ pub fn solve_lower<T: Real, const M: usize, const S: usize>(
                 *xi -= f * *xk;
             }
         }
-        let inv = T::ONE / l[i][i];
+        let inv = factor.inv_diag[i];
         for v in x[i].iter_mut() {
             *v *= inv;
         }
@@ -190,10 +217,11 @@ pub fn solve_lower<T: Real, const M: usize, const S: usize>(
 /// `X ← L⁻ᵀ X` for the leading `n` rows (back substitution with Lᵀ).
 #[inline(always)]
 pub fn solve_upper_t<T: Real, const M: usize, const S: usize>(
-    l: &[[T; M]; M],
+    factor: &Cholesky<T, M>,
     n: usize,
     x: &mut [[T; S]; M],
 ) {
+    let l = &factor.l;
     for i in (0..n).rev() {
         for k in i + 1..n {
             let f = l[k][i];
@@ -202,7 +230,7 @@ pub fn solve_upper_t<T: Real, const M: usize, const S: usize>(
                 *xi -= f * *xk;
             }
         }
-        let inv = T::ONE / l[i][i];
+        let inv = factor.inv_diag[i];
         for v in x[i].iter_mut() {
             *v *= inv;
         }
@@ -213,11 +241,12 @@ pub fn solve_upper_t<T: Real, const M: usize, const S: usize>(
 /// with the same operations in the same order, but without the copy.
 #[inline(always)]
 pub fn solve_lower_from<T: Real, const M: usize, const S: usize>(
-    l: &[[T; M]; M],
+    factor: &Cholesky<T, M>,
     n: usize,
     b: &[[T; S]; M],
     x: &mut [[T; S]; M],
 ) {
+    let l = &factor.l;
     // Row by row, each earlier row subtracted whole: the inner loops then run over the S
     // columns, a constant length, instead of over the `i` earlier rows inside every entry.
     for i in 0..n {
@@ -231,7 +260,7 @@ pub fn solve_lower_from<T: Real, const M: usize, const S: usize>(
                 *v -= f * *xkj;
             }
         }
-        let inv = T::ONE / l[i][i];
+        let inv = factor.inv_diag[i];
         for v in xi.iter_mut() {
             *v *= inv;
         }
@@ -242,11 +271,12 @@ pub fn solve_lower_from<T: Real, const M: usize, const S: usize>(
 /// with the same operations in the same order, but without the copy.
 #[inline(always)]
 pub fn solve_upper_t_from<T: Real, const M: usize, const S: usize>(
-    l: &[[T; M]; M],
+    factor: &Cholesky<T, M>,
     n: usize,
     b: &[[T; S]; M],
     x: &mut [[T; S]; M],
 ) {
+    let l = &factor.l;
     for i in (0..n).rev() {
         let (head, later) = x.split_at_mut(i + 1);
         let xi = &mut head[i];
@@ -259,7 +289,7 @@ pub fn solve_upper_t_from<T: Real, const M: usize, const S: usize>(
                 *v -= f * *xkj;
             }
         }
-        let inv = T::ONE / l[i][i];
+        let inv = factor.inv_diag[i];
         for v in xi.iter_mut() {
             *v *= inv;
         }
@@ -279,10 +309,11 @@ pub fn dot<T: Real, const S: usize>(a: &[T; S], b: &[T; S]) -> T {
 /// The inverse of the leading `n×n` block of a symmetric positive definite matrix, by
 /// Cholesky; `None` if that block is not positive definite (or not finite).
 pub fn spd_inverse<T: Real, const M: usize>(h: &[[T; M]; M], n: usize) -> Option<[[T; M]; M]> {
-    let mut l = [[T::ZERO; M]; M];
-    if !cholesky_into(h, n, &mut l) {
+    let mut factor = Cholesky::default();
+    if !cholesky_into(h, n, &mut factor) {
         return None;
     }
+    let l = &factor.l;
     let mut inv = [[T::ZERO; M]; M];
     for col in 0..n {
         // L y = e_col, then Lᵀ x = y.
@@ -381,9 +412,14 @@ mod tests {
             [0.5, 0.2, 2.0, -0.4],
             [0.1, 0.3, -0.4, 1.5],
         ];
-        let mut l = [[f64::NAN; 4]; 4];
-        assert!(cholesky_into(&h, 4, &mut l));
+        let mut factor = Cholesky {
+            l: [[f64::NAN; 4]; 4],
+            inv_diag: [f64::NAN; 4],
+        };
+        assert!(cholesky_into(&h, 4, &mut factor));
+        let l = &factor.l;
         for i in 0..4 {
+            assert_eq!(factor.inv_diag[i], 1.0 / l[i][i]);
             for j in 0..4 {
                 let llt: f64 = (0..4).map(|k| l[i][k] * l[j][k]).sum();
                 assert!((llt - h[i][j]).abs() < 1e-14, "L Lᵀ ({i}, {j})");
@@ -394,17 +430,17 @@ mod tests {
         }
         let mut not_pd = h;
         not_pd[2][2] = -1.0;
-        assert!(!cholesky_into(&not_pd, 4, &mut l.clone()));
+        assert!(!cholesky_into(&not_pd, 4, &mut factor.clone()));
         let b: [[f64; 5]; 4] = core::array::from_fn(|i| {
             core::array::from_fn(|j| (i as f64 - 1.5) * (j as f64 + 0.25))
         });
         for n in 0..=4 {
             let (mut lower, mut upper) = (b, b);
-            solve_lower(&l, n, &mut lower);
-            solve_upper_t(&l, n, &mut upper);
+            solve_lower(&factor, n, &mut lower);
+            solve_upper_t(&factor, n, &mut upper);
             let (mut lower_from, mut upper_from) = (b, b);
-            solve_lower_from(&l, n, &b, &mut lower_from);
-            solve_upper_t_from(&l, n, &b, &mut upper_from);
+            solve_lower_from(&factor, n, &b, &mut lower_from);
+            solve_upper_t_from(&factor, n, &b, &mut upper_from);
             assert_eq!(lower_from, lower, "L⁻¹B, n = {n}");
             assert_eq!(upper_from, upper, "L⁻ᵀB, n = {n}");
         }

@@ -6,7 +6,7 @@ use super::{CostToGo, LqError, Tolerances};
 use crate::real::Real;
 use crate::solver::dense::{
     cholesky_into, dot, solve_lower, solve_lower_from, solve_upper_t, solve_upper_t_from,
-    ChainModel,
+    ChainModel, Cholesky,
 };
 
 /// What the backward pass keeps of one stage.
@@ -35,9 +35,9 @@ pub(super) struct Stage<T, const S: usize, const M: usize, const P: usize> {
     pub(super) coef: [[T; P]; P],
     /// What [`EqualityLq::resolve`] reads: the Cholesky factor L of H, `Z = L⁻¹Eᵀ`, the
     /// factor L_E of S_E, `G = BᵀPA` and `F = ΠA` (first `pivots` rows).
-    pub(super) l: [[T; M]; M],
+    pub(super) l: Cholesky<T, M>,
     pub(super) z: [[T; M]; M],
-    pub(super) le: [[T; M]; M],
+    pub(super) le: Cholesky<T, M>,
     pub(super) g: [[T; S]; M],
     pub(super) f: [[T; S]; M],
 }
@@ -56,9 +56,9 @@ impl<T: Real, const S: usize, const M: usize, const P: usize> Default for Stage<
             carried: 0,
             order: [0; P],
             coef: [[T::ZERO; P]; P],
-            l: [[T::ZERO; M]; M],
+            l: Cholesky::default(),
             z: [[T::ZERO; M]; M],
-            le: [[T::ZERO; M]; M],
+            le: Cholesky::default(),
             g: [[T::ZERO; S]; M],
             f: [[T::ZERO; S]; M],
         }
