@@ -22,11 +22,12 @@
 //! Timing: each step is solved `repeats` times from the same state (the generated solvers
 //! from a copy of their state, OSQP from the same warm start, Clarabel cold anyway), the least
 //! time is the step's, and only the first solve's result is scored. Scoring is the same for
-//! all, on what each returned: the signed objective gap against Clarabel's optimum of the
-//! condensed QP (the variables the generated solvers have; every step up to N = 50, every
-//! tenth beyond, where its dense form is slow), the largest violation of the true (disc)
-//! constraints, and the count of steps exact to the claim (gap ≤ 1e-6 relative + 1e-9,
-//! violation ≤ 1e-7).
+//! all, on what each returned: the signed objective gap against Clarabel's optimum (on the
+//! condensed QP, the variables the generated solvers have, and on the sparse SOCP; the lower
+//! objective of the two whose point is within 1e-7 of every limit, see `reference`; every
+//! step up to N = 50, every tenth beyond, where the condensed QP's dense form is slow), the
+//! largest violation of the true (disc) constraints, and the count of steps exact to the
+//! claim (gap ≤ 1e-6 relative + 1e-9, violation ≤ 1e-7).
 
 use crate::plant::{ModelPlant, Plant};
 use crate::reference_solver;
@@ -145,7 +146,7 @@ impl Tally {
         self.lowest_gap = self.lowest_gap.min(gap);
         self.viol = self.viol.max(viol);
         self.scored += 1;
-        let exact = obj - best <= 1e-6 * best.abs() + 1e-9 && viol <= 1e-7;
+        let exact = obj - best <= 1e-6 * best.abs() + 1e-9 && viol <= CLAIM_VIOLATION;
         self.exact += exact as usize;
     }
 
@@ -229,17 +230,11 @@ pub fn bench_sequence(
 ) -> Vec<SolverStats> {
     let repeats = repeats.max(1);
     let form = Formulation::new(tuning, algorithm, n).with_soft_tilt_rate(soft);
-    // The accuracy reference: Clarabel on the condensed QP (not timed).
+    // The accuracy reference (not timed): Clarabel's optimum of the step's problem.
     let best: Vec<Option<(ConeQp, f64)>> = inputs
         .iter()
         .enumerate()
-        .map(|(i, input)| {
-            scored_step(n, i).then(|| {
-                let qp = form.condensed(input);
-                let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
-                (qp, r.objective)
-            })
-        })
+        .map(|(i, input)| scored_step(n, i).then(|| reference(tuning, &form, input)))
         .collect();
     let mut out = generated_stats(&form, inputs, &best, repeats);
     out.push(clarabel_stats(tuning, &form, inputs, &best, repeats));
@@ -248,6 +243,43 @@ pub fn bench_sequence(
     // (with the `osqp` feature: its C sources need a C compiler and CMake).
     #[cfg(feature = "osqp")]
     out.push(osqp_stats(&form, inputs, &best, repeats));
+    out
+}
+
+/// A step's condensed QP and the objective every solver is scored against: Clarabel's, on
+/// the condensed QP and on the sparse SOCP (the same problem, the disc as a true cone), each
+/// evaluated on the condensed QP at the point Clarabel returned; the lower of those whose
+/// point is within the claimed violation ([`CLAIM_VIOLATION`]), since an objective below the
+/// optimum is reachable only by crossing a limit. If neither is, the condensed one, as
+/// before (Clarabel's reported objective: the step is then scored against a point that
+/// crosses a limit).
+fn reference(tuning: &Tuning, form: &Formulation, input: &StepInput) -> (ConeQp, f64) {
+    let qp = form.condensed(input);
+    let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
+    let condensed = r.z;
+    let sparse = condensed_point(
+        form,
+        &reference_solver::solve_qp(&form.sparse(input), &tuning.reference_solver).z,
+    );
+    let feasible = [&condensed, &sparse]
+        .into_iter()
+        .filter(|z| z.len() == qp.n && qp.max_violation(z) <= CLAIM_VIOLATION)
+        .map(|z| qp.objective(z))
+        .min_by(f64::total_cmp);
+    let best = feasible.unwrap_or(r.objective);
+    (qp, best)
+}
+
+/// The violation the exactness claim allows, in each limit's own unit.
+const CLAIM_VIOLATION: f64 = 1e-7;
+
+/// A point of the sparse SOCP (inputs, states, slacks) as one of the condensed QP (inputs,
+/// slacks).
+fn condensed_point(form: &Formulation, z: &[f64]) -> Vec<f64> {
+    let (ni, ns) = (form.n_inputs(), form.n_slack());
+    let mut out: Vec<f64> = z.iter().take(ni).copied().collect();
+    out.extend(z.iter().skip(ni + 2 * 6 * form.n).take(ns));
+    out.resize(ni + ns, 0.0);
     out
 }
 
@@ -313,7 +345,6 @@ fn clarabel_stats(
     best: &[Option<(ConeQp, f64)>],
     repeats: usize,
 ) -> SolverStats {
-    let n = form.n;
     let mut t = Tally::default();
     for (input, best) in inputs.iter().zip(best) {
         let qp = form.sparse(input);
@@ -327,12 +358,7 @@ fn clarabel_stats(
             r.status.is_solved(),
         );
         if let Some((cqp, b)) = best {
-            // Sparse variables: inputs, states, slacks; the condensed: inputs, slacks.
-            let (ni, ns) = (form.n_inputs(), form.n_slack());
-            let mut z: Vec<f64> = r.z.iter().take(ni).copied().collect();
-            z.extend(r.z.iter().skip(ni + 2 * 6 * n).take(ns));
-            z.resize(ni + ns, 0.0);
-            t.score(cqp, &z, *b);
+            t.score(cqp, &condensed_point(form, &r.z), *b);
         }
     }
     t.finish("clarabel")
