@@ -29,7 +29,7 @@ fn main() -> ExitCode {
         } => bench_cmd(BenchArgs {
             scenarios: scenario,
             horizons: horizon,
-            algorithm: *algorithm,
+            algorithms: algorithm,
             max_steps: *max_steps,
             tuning: tuning.as_deref(),
             out: out.as_deref(),

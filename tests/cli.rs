@@ -253,6 +253,8 @@ fn bench_compares_every_solver_it_was_built_with() {
             "25",
             "--max-steps",
             "20",
+            "--algorithm",
+            "fs,benchmark",
         ])
         .args(["--out", dir.path().to_str().unwrap()])
         .output()
@@ -277,17 +279,22 @@ fn bench_compares_every_solver_it_was_built_with() {
     );
     let md = std::fs::read_to_string(dir.path().join("bench.md")).unwrap();
     assert!(md.contains("| hybrid |"));
-    // Every step is scored at N = 25, and the hybrid is exact to the claim on each (against
-    // Clarabel's optimum of the same problem).
+    // One row per algorithm; every step is scored, and the hybrid is exact to the claim on
+    // each (against Clarabel's optimum of the same problem).
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("bench.json")).unwrap())
             .unwrap();
-    let hybrid = json[0]["solvers"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["solver"] == "hybrid")
-        .unwrap();
-    assert_eq!(hybrid["scored"], 20, "{hybrid}");
-    assert_eq!(hybrid["exact"], 20, "{hybrid}");
+    let rows = json.as_array().unwrap();
+    let algorithms: Vec<_> = rows.iter().map(|r| r["algorithm"].clone()).collect();
+    assert_eq!(algorithms, ["fs", "benchmark"], "{json}");
+    for row in rows {
+        let hybrid = row["solvers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["solver"] == "hybrid")
+            .unwrap();
+        assert_eq!(hybrid["scored"], 20, "{hybrid}");
+        assert_eq!(hybrid["exact"], 20, "{hybrid}");
+    }
 }

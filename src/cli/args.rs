@@ -156,9 +156,9 @@ pub(crate) enum Command {
         /// Horizons, comma-separated (each must be generated).
         #[arg(long, value_delimiter = ',', default_value = "25,40,150")]
         horizon: Vec<usize>,
-        /// Algorithm.
-        #[arg(long, value_enum, default_value = "fs")]
-        algorithm: AlgorithmArg,
+        /// Algorithms, comma-separated: fs, benchmark.
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "fs")]
+        algorithm: Vec<AlgorithmArg>,
         /// Only the first K steps of every drive.
         #[arg(long)]
         max_steps: Option<usize>,

@@ -214,7 +214,7 @@ pub(crate) fn simulate_cmd(a: &RunArgs) -> Result<(), Error> {
 pub(crate) struct BenchArgs<'a> {
     pub(crate) scenarios: &'a [String],
     pub(crate) horizons: &'a [usize],
-    pub(crate) algorithm: AlgorithmArg,
+    pub(crate) algorithms: &'a [AlgorithmArg],
     pub(crate) max_steps: Option<usize>,
     pub(crate) tuning: Option<&'a Path>,
     pub(crate) out: Option<&'a Path>,
@@ -225,21 +225,25 @@ pub(crate) struct BenchArgs<'a> {
 /// `mca bench`: the solvers on the same steps, timed and scored the same way.
 pub(crate) fn bench_cmd(a: BenchArgs) -> Result<(), Error> {
     let tuning = load_tuning(a.tuning)?;
-    let algorithm = match a.algorithm.split() {
-        (Cueing::Mpc, algorithm) => algorithm,
-        (Cueing::Classical, _) => {
-            return Err(Error::Usage(
-                "--algorithm classical: mca bench compares the MPC's solvers; the classical washout has none (run it with mca simulate)".into(),
-            ))
+    let mut algorithms = Vec::new();
+    for arg in a.algorithms {
+        let algorithm = match arg.split() {
+            (Cueing::Mpc, algorithm) => algorithm,
+            (Cueing::Classical, _) => {
+                return Err(Error::Usage(
+                    "--algorithm classical: mca bench compares the MPC's solvers; the classical washout has none (run it with mca simulate)".into(),
+                ))
+            }
+        };
+        for &n in a.horizons {
+            if !mca::generated::GENERATED.contains(&(algorithm.as_str(), n)) {
+                return Err(Error::Usage(format!(
+                    "--horizon {n}: not generated (this build has {:?})",
+                    mca::generated::HORIZONS
+                )));
+            }
         }
-    };
-    for &n in a.horizons {
-        if !mca::generated::GENERATED.contains(&(algorithm.as_str(), n)) {
-            return Err(Error::Usage(format!(
-                "--horizon {n}: not generated (this build has {:?})",
-                mca::generated::HORIZONS
-            )));
-        }
+        algorithms.push(algorithm);
     }
     if a.max_steps == Some(0) {
         return Err(Error::Usage("--max-steps 0: must be at least 1".into()));
@@ -256,7 +260,7 @@ pub(crate) fn bench_cmd(a: BenchArgs) -> Result<(), Error> {
         .collect::<Result<Vec<_>, _>>()?;
     let started = std::time::Instant::now();
     let settings = mca::bench::BenchSettings {
-        algorithm,
+        algorithms,
         horizons: a.horizons.to_vec(),
         max_steps: a.max_steps,
         repeats: a.repeats,

@@ -22,12 +22,13 @@
 //! Timing: each step is solved `repeats` times from the same state (the generated solvers
 //! from a copy of their state, OSQP from the same warm start, Clarabel cold anyway), the least
 //! time is the step's, and only the first solve's result is scored. Scoring is the same for
-//! all, on what each returned: the signed objective gap against Clarabel's optimum (on the
-//! condensed QP, the variables the generated solvers have, and on the sparse SOCP; the lower
-//! objective of the two whose point is within 1e-7 of every limit, see `reference`; every
-//! step up to N = 50, every tenth beyond, where the condensed QP's dense form is slow), the
-//! largest violation of the true (disc) constraints, and the count of steps exact to the
-//! claim (gap ≤ 1e-6 relative + 1e-9, violation ≤ 1e-7).
+//! all, on what each returned, at every step: the signed objective gap against Clarabel's
+//! optimum (its timed sparse SOCP solve, and its solve of the condensed QP, the variables
+//! the generated solvers have, at every step up to N = 50 and every tenth beyond, where the
+//! condensed QP's dense form is slow; the lower objective of those whose point is within
+//! 1e-7 of every limit, see `reference`), the largest violation of the true (disc)
+//! constraints, and the count of steps exact to the claim (gap ≤ 1e-6 relative + 1e-9,
+//! violation ≤ 1e-7).
 
 use crate::plant::{ModelPlant, Plant};
 use crate::reference_solver;
@@ -67,7 +68,7 @@ pub struct SolverStats {
     pub lowest_gap: f64,
     /// Largest violation of the true constraints.
     pub worst_violation: f64,
-    /// Steps scored against Clarabel's condensed optimum.
+    /// Steps scored against Clarabel's optimum (every step the solver returned).
     pub scored: usize,
     /// Of those, steps exact to the claim (gap ≤ 1e-6 rel. + 1e-9, violation ≤ 1e-7).
     pub exact: usize,
@@ -88,11 +89,13 @@ pub struct SolverStats {
 /// they are far from any budget.
 pub const PRICED_STEP_UNITS: u32 = 1_000;
 
-/// One (scenario, horizon) of the benchmark.
+/// One (scenario, algorithm, horizon, tilt-rate mode) of the benchmark.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct BenchRow {
     /// Scenario.
     pub scenario: String,
+    /// Algorithm (`fs` or `benchmark`).
+    pub algorithm: String,
     /// Horizon N.
     pub horizon: usize,
     /// Steps in the sequence.
@@ -127,6 +130,8 @@ struct Tally {
     exact: usize,
     status: BTreeMap<String, usize>,
     work: Vec<mca_runtime::StepStats>,
+    /// Per step, the point returned, as one of the condensed QP.
+    points: Vec<Vec<f64>>,
 }
 
 impl Tally {
@@ -213,13 +218,18 @@ pub fn sequence(
     out
 }
 
-/// Whether Clarabel's condensed optimum is computed for step `i` at horizon `n` (every step
-/// up to N = 50, every tenth beyond).
-fn scored_step(n: usize, i: usize) -> bool {
+/// Whether Clarabel also solves step `i`'s condensed QP at horizon `n` for the reference
+/// (every step up to N = 50, every tenth beyond, where the condensed QP's dense form is
+/// slow; and any step whose sparse SOCP point crosses a limit, see [`reference`]).
+fn condensed_reference_step(n: usize, i: usize) -> bool {
     n <= 50 || i % 10 == 0
 }
 
 /// Benchmarks one sequence. `soft` selects the soft tilt-rate bound for every solver.
+///
+/// Every solver first runs the whole sequence alone (timed, keeping the point it returned
+/// at each step); then each step's condensed QP is built once and every solver's point is
+/// scored on it against [`reference`], whose sparse SOCP point is Clarabel's timed solve.
 pub fn bench_sequence(
     tuning: &Tuning,
     algorithm: Algorithm,
@@ -230,44 +240,50 @@ pub fn bench_sequence(
 ) -> Vec<SolverStats> {
     let repeats = repeats.max(1);
     let form = Formulation::new(tuning, algorithm, n).with_soft_tilt_rate(soft);
-    // The accuracy reference (not timed): Clarabel's optimum of the step's problem.
-    let best: Vec<Option<(ConeQp, f64)>> = inputs
-        .iter()
-        .enumerate()
-        .map(|(i, input)| scored_step(n, i).then(|| reference(tuning, &form, input)))
-        .collect();
-    let mut out = generated_stats(&form, inputs, &best, repeats);
-    out.push(clarabel_stats(tuning, &form, inputs, &best, repeats));
-
+    let mut runs = generated_runs(&form, inputs, repeats);
+    let clarabel = runs.len();
+    runs.push(clarabel_run(tuning, &form, inputs, repeats));
     // OSQP on the sparse QP (disc as 16-gon), set up once, updated and warm-started per step
     // (with the `osqp` feature: its C sources need a C compiler and CMake).
     #[cfg(feature = "osqp")]
-    out.push(osqp_stats(&form, inputs, &best, repeats));
-    out
+    runs.push(osqp_run(&form, inputs, repeats));
+
+    for (i, input) in inputs.iter().enumerate() {
+        let qp = form.condensed(input);
+        let sparse = runs[clarabel].tally.points.get(i);
+        let sparse = sparse.map_or(&[][..], Vec::as_slice);
+        let best = reference(tuning, &qp, sparse, condensed_reference_step(n, i));
+        for run in &mut runs {
+            let t = &mut run.tally;
+            if let Some(z) = t.points.get_mut(i).map(std::mem::take) {
+                t.score(&qp, &z, best);
+            }
+        }
+    }
+    runs.into_iter()
+        .map(|run| run.tally.finish(run.solver))
+        .collect()
 }
 
-/// A step's condensed QP and the objective every solver is scored against: Clarabel's, on
-/// the condensed QP and on the sparse SOCP (the same problem, the disc as a true cone), each
-/// evaluated on the condensed QP at the point Clarabel returned; the lower of those whose
-/// point is within the claimed violation ([`CLAIM_VIOLATION`]), since an objective below the
-/// optimum is reachable only by crossing a limit. If neither is, the condensed one, as
-/// before (Clarabel's reported objective: the step is then scored against a point that
-/// crosses a limit).
-fn reference(tuning: &Tuning, form: &Formulation, input: &StepInput) -> (ConeQp, f64) {
-    let qp = form.condensed(input);
-    let r = reference_solver::solve_qp(&qp, &tuning.reference_solver);
-    let condensed = r.z;
-    let sparse = condensed_point(
-        form,
-        &reference_solver::solve_qp(&form.sparse(input), &tuning.reference_solver).z,
-    );
-    let feasible = [&condensed, &sparse]
-        .into_iter()
-        .filter(|z| z.len() == qp.n && qp.max_violation(z) <= CLAIM_VIOLATION)
-        .map(|z| qp.objective(z))
-        .min_by(f64::total_cmp);
-    let best = feasible.unwrap_or(r.objective);
-    (qp, best)
+/// The objective a step is scored against: Clarabel's optimum, from its point on the sparse
+/// SOCP (`sparse`, the disc as a true cone, as a point of the condensed QP `qp`) and, where
+/// `solve_condensed` or where that point crosses a limit, from its solve of the condensed QP
+/// itself; each point's objective is evaluated on `qp`. The lower of those within the
+/// claimed violation ([`CLAIM_VIOLATION`]) is the reference, since an objective below the
+/// optimum is reachable only by crossing a limit. If neither is, Clarabel's reported
+/// condensed objective (the step is then scored against a point that crosses a limit).
+fn reference(tuning: &Tuning, qp: &ConeQp, sparse: &[f64], solve_condensed: bool) -> f64 {
+    let within = |z: &[f64]| z.len() == qp.n && qp.max_violation(z) <= CLAIM_VIOLATION;
+    let from_sparse = within(sparse).then(|| qp.objective(sparse));
+    if !solve_condensed && from_sparse.is_some() {
+        return from_sparse.unwrap_or(f64::NAN);
+    }
+    let r = reference_solver::solve_qp(qp, &tuning.reference_solver);
+    let from_condensed = within(&r.z).then(|| qp.objective(&r.z));
+    match (from_sparse, from_condensed) {
+        (Some(a), Some(b)) => a.min(b),
+        (a, b) => a.or(b).unwrap_or(r.objective),
+    }
 }
 
 /// The violation the exactness claim allows, in each limit's own unit.
@@ -283,13 +299,16 @@ fn condensed_point(form: &Formulation, z: &[f64]) -> Vec<f64> {
     out
 }
 
-/// The generated solver's rows of the comparison, in its three modes.
-fn generated_stats(
-    form: &Formulation,
-    inputs: &[StepInput],
-    best: &[Option<(ConeQp, f64)>],
-    repeats: usize,
-) -> Vec<SolverStats> {
+/// One solver's run over a sequence, not yet scored.
+struct Run {
+    /// The solver's name in the table.
+    solver: &'static str,
+    /// Its times, statuses, work and points.
+    tally: Tally,
+}
+
+/// The generated solver's runs, in its three modes.
+fn generated_runs(form: &Formulation, inputs: &[StepInput], repeats: usize) -> Vec<Run> {
     let mut out = Vec::new();
     let cfg = SimConfig {
         tuning: form.tuning.clone(),
@@ -317,7 +336,7 @@ fn generated_stats(
             continue;
         };
         let mut t = Tally::default();
-        for (input, best) in inputs.iter().zip(best) {
+        for input in inputs {
             let s = solver.step_repeated(input, repeats);
             t.add(
                 s.solve_time_us,
@@ -326,27 +345,22 @@ fn generated_stats(
                 s.status.is_solved(),
             );
             t.work.extend(s.stats);
-            if let Some((qp, b)) = best {
-                let z = crate::export::full_solution(form, input, solver.plan());
-                t.score(qp, &z, *b);
-            }
+            t.points
+                .push(crate::export::full_solution(form, input, solver.plan()));
         }
-        out.push(t.finish(name));
+        out.push(Run {
+            solver: name,
+            tally: t,
+        });
     }
     out
 }
 
-/// Clarabel's row of the comparison: the sparse SOCP, cold, as on the reference path (its
-/// objective there is scored like everyone's, against the condensed optimum).
-fn clarabel_stats(
-    tuning: &Tuning,
-    form: &Formulation,
-    inputs: &[StepInput],
-    best: &[Option<(ConeQp, f64)>],
-    repeats: usize,
-) -> SolverStats {
+/// Clarabel's run: the sparse SOCP, cold, as on the reference path (its point is scored
+/// like everyone's, on the condensed QP, and is the reference's sparse point).
+fn clarabel_run(tuning: &Tuning, form: &Formulation, inputs: &[StepInput], repeats: usize) -> Run {
     let mut t = Tally::default();
-    for (input, best) in inputs.iter().zip(best) {
+    for input in inputs {
         let qp = form.sparse(input);
         let (r, time) = least_time(repeats, || {
             reference_solver::solve_qp(&qp, &tuning.reference_solver)
@@ -357,41 +371,38 @@ fn clarabel_stats(
             r.status.as_str(),
             r.status.is_solved(),
         );
-        if let Some((cqp, b)) = best {
-            t.score(cqp, &condensed_point(form, &r.z), *b);
-        }
+        t.points.push(condensed_point(form, &r.z));
     }
-    t.finish("clarabel")
+    Run {
+        solver: "clarabel",
+        tally: t,
+    }
 }
 
-/// OSQP's row of the comparison.
+/// OSQP's run (it stops at a step OSQP cannot set up; the later steps are not scored).
 #[cfg(feature = "osqp")]
-fn osqp_stats(
-    form: &Formulation,
-    inputs: &[StepInput],
-    best: &[Option<(ConeQp, f64)>],
-    repeats: usize,
-) -> SolverStats {
+fn osqp_run(form: &Formulation, inputs: &[StepInput], repeats: usize) -> Run {
     let mut runner = OsqpRunner::new(form.clone());
     let mut t = Tally::default();
-    for (input, best) in inputs.iter().zip(best) {
+    for input in inputs {
         let Some(step) = runner.solve_repeated(input, repeats) else {
             break;
         };
         let status = if step.solved { "solved" } else { "unsolved" };
         t.add(step.time_us, step.iterations as f64, status, step.solved);
-        if let Some((qp, b)) = best {
-            t.score(qp, &step.z, *b);
-        }
+        t.points.push(step.z);
     }
-    t.finish("osqp")
+    Run {
+        solver: "osqp",
+        tally: t,
+    }
 }
 
 /// What one benchmark run covers.
 #[derive(Clone, Debug)]
 pub struct BenchSettings {
-    /// Algorithm.
-    pub algorithm: Algorithm,
+    /// Algorithms.
+    pub algorithms: Vec<Algorithm>,
     /// Horizons.
     pub horizons: Vec<usize>,
     /// Only the first K steps of every drive.
@@ -402,7 +413,7 @@ pub struct BenchSettings {
     pub soft: Vec<bool>,
 }
 
-/// Runs the benchmark over scenarios × horizons × tilt-rate modes.
+/// Runs the benchmark over scenarios × algorithms × horizons × tilt-rate modes.
 pub fn run(
     tuning: &Tuning,
     drives: &[Drive],
@@ -411,34 +422,28 @@ pub fn run(
 ) -> Vec<BenchRow> {
     let mut rows = Vec::new();
     for drive in drives {
-        for &n in &settings.horizons {
-            for &soft in &settings.soft {
-                let mode = if soft { "soft" } else { "hard" };
-                progress(&format!("{} N={n} {mode}", drive.name));
-                let inputs = sequence(
-                    drive,
-                    tuning,
-                    settings.algorithm,
-                    n,
-                    settings.max_steps,
-                    soft,
-                );
-                let solvers = bench_sequence(
-                    tuning,
-                    settings.algorithm,
-                    n,
-                    &inputs,
-                    soft,
-                    settings.repeats,
-                );
-                rows.push(BenchRow {
-                    scenario: drive.name.clone(),
-                    horizon: n,
-                    steps: inputs.len(),
-                    repeats: settings.repeats.max(1),
-                    soft,
-                    solvers,
-                });
+        for &algorithm in &settings.algorithms {
+            for &n in &settings.horizons {
+                for &soft in &settings.soft {
+                    let mode = if soft { "soft" } else { "hard" };
+                    progress(&format!(
+                        "{} {} N={n} {mode}",
+                        drive.name,
+                        algorithm.as_str()
+                    ));
+                    let inputs = sequence(drive, tuning, algorithm, n, settings.max_steps, soft);
+                    let solvers =
+                        bench_sequence(tuning, algorithm, n, &inputs, soft, settings.repeats);
+                    rows.push(BenchRow {
+                        scenario: drive.name.clone(),
+                        algorithm: algorithm.as_str().into(),
+                        horizon: n,
+                        steps: inputs.len(),
+                        repeats: settings.repeats.max(1),
+                        soft,
+                        solvers,
+                    });
+                }
             }
         }
     }
@@ -449,8 +454,8 @@ pub fn run(
 /// peer's median to the hybrid's, accuracy, and for the generated modes their work.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| scenario | N | mode | steps | solver | median µs | p99 µs | max µs | ratio (median) | exact / scored | failures | worst gap | lowest gap | worst violation | shifted / table hits | factorizations median / p99 / max | ADMM it. median / p99 / max | budget out | least units/µs |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| scenario | algorithm | N | mode | steps | solver | median µs | p99 µs | max µs | ratio (median) | exact / scored | failures | worst gap | lowest gap | worst violation | shifted / table hits | factorizations median / p99 / max | ADMM it. median / p99 / max | budget out | least units/µs |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for r in rows {
         let base = r
@@ -475,8 +480,9 @@ pub fn table(rows: &[BenchRow]) -> String {
                 None => ("".into(), "".into(), "".into(), "".into()),
             };
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1}× | {} / {} | {} | {:.1e} | {:.1e} | {:.1e} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1}× | {} / {} | {} | {:.1e} | {:.1e} | {:.1e} | {} | {} | {} | {} | {} |\n",
                 r.scenario,
+                r.algorithm,
                 r.horizon,
                 if r.soft { "soft" } else { "hard" },
                 r.steps,
