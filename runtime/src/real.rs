@@ -26,8 +26,9 @@ pub trait Real:
     /// The machine epsilon (the gap between 1 and the next value).
     const EPSILON: Self;
     /// Whether the target has two-lane vector arithmetic for this type (SSE2 on x86-64, NEON
-    /// on AArch64), so that a kernel pays for computing a few entries it does not need to
-    /// run its rows in pairs; a Cortex-M4F has none, and runs the exact triangle.
+    /// on AArch64). There a kernel may run a triangle's rows in pairs of entries: the few
+    /// entries it computes and does not need cost less than the lanes it gains. A
+    /// Cortex-M4F has no such lanes and runs the exact triangle.
     const PAIRS: bool = cfg!(any(target_arch = "x86_64", target_arch = "aarch64"));
     /// Converts a generator constant (rounding to nearest for `f32`).
     fn of(x: f64) -> Self;

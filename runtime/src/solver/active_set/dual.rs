@@ -10,7 +10,9 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     /// as far as every other held multiplier keeps its sign; a limit whose multiplier reaches
     /// zero first is dropped and the step goes on. The dual objective rises at every step,
     /// so no working set recurs. When nothing is crossed, the disc's half-planes are turned
-    /// (Newton) and the soft tilt-rate sides updated, and the steps resume. `resolve`: the
+    /// (Newton) and the soft tilt-rate sides updated, and the steps resume; a turn can undo
+    /// that rise, so a full solve whose working set and half-planes recur (its plan, and so
+    /// every later move, repeats) ends the steps as stalled, for the fallback. `resolve`: the
     /// current plan is not `ws`'s and must be solved first.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn dual_steps(
@@ -32,6 +34,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         let mut chord = false;
         // Whether the current plan is new since the last certificate's chance.
         let mut fresh = false;
+        // The working sets and half-planes of the last full solves that became the plan.
+        let mut seen = Recurrence::default();
         while used < rounds {
             if resolve {
                 used += 1;
@@ -40,6 +44,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 } else {
                     self.solve_into_free(sp, chain, ws, lin, tol, budget, counts)
                 };
+                let full = !chord;
                 chord = false;
                 let (slot, kkt) = match solved {
                     Ok(r) => r,
@@ -51,6 +56,9 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 resolve = false;
                 pending = None;
                 fresh = true;
+                if full && seen.recurs(ws, lin) && !self.kkt.holds(tol) {
+                    return Outcome::Stalled;
+                }
             }
             if self.kkt.holds(tol) && pending.is_none() {
                 return Outcome::Optimal;
@@ -88,6 +96,9 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 Ok(true) => {
                     pending = None;
                     fresh = true;
+                    if seen.recurs(ws, lin) && !self.kkt.holds(tol) {
+                        return Outcome::Stalled;
+                    }
                 }
                 Ok(false) => {}
                 Err(e) => return e,
@@ -227,4 +238,77 @@ enum DualMove {
     },
     /// Nothing to change, yet not optimal.
     Stalled,
+}
+
+/// The last [`HISTORY`] states (working set and half-planes) the dual steps' full solves
+/// made the plan. A full solve's plan is a function of that state, and each move of the
+/// dual steps a function of the plan and the state, so a recurring state is a cycle.
+#[derive(Default)]
+struct Recurrence {
+    fingerprints: [u64; HISTORY],
+    len: usize,
+}
+
+impl Recurrence {
+    /// Whether the state of `ws` and `lin` was seen before; remembers it.
+    fn recurs<T: Real, const N: usize>(
+        &mut self,
+        ws: &WorkingSet<N>,
+        lin: &DiscLinearization<T, N>,
+    ) -> bool {
+        let f = state_fingerprint(ws, lin);
+        let seen = self.fingerprints[..self.len.min(HISTORY)].contains(&f);
+        self.fingerprints[self.len % HISTORY] = f;
+        self.len += 1;
+        seen
+    }
+}
+
+/// The working set's fingerprint, continued (FNV-1a) over the bits of the half-planes
+/// (normals and curvature weights) of its held disc stages.
+fn state_fingerprint<T: Real, const N: usize>(
+    ws: &WorkingSet<N>,
+    lin: &DiscLinearization<T, N>,
+) -> u64 {
+    let mut h = ws.fingerprint();
+    for k in (0..N).filter(|&k| ws.disc[k]) {
+        for v in [lin.normal[k][0], lin.normal[k][1], lin.kappa[k]] {
+            h = (h ^ v.to_f64().to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_state_recurs_only_with_the_same_working_set_and_half_planes() {
+        let mut seen = Recurrence::default();
+        let mut ws = WorkingSet::<4>::empty();
+        ws.disc[2] = true;
+        let mut lin = DiscLinearization::<f64, 4>::default();
+        lin.normal[2] = [0.6, 0.8];
+        lin.kappa[2] = 0.5;
+        assert!(!seen.recurs(&ws, &lin));
+        assert!(seen.recurs(&ws, &lin), "the same state again");
+        // A turned half-plane is another state; so is another working set.
+        lin.normal[2] = [0.8, 0.6];
+        assert!(!seen.recurs(&ws, &lin));
+        ws.disc[1] = true;
+        assert!(!seen.recurs(&ws, &lin));
+        // A free stage's half-plane is not part of the state.
+        lin.normal[3] = [0.0, 1.0];
+        assert!(seen.recurs(&ws, &lin));
+        // Forgotten after HISTORY others.
+        for k in 0..HISTORY {
+            lin.kappa[2] = k as f64;
+            seen.recurs(&ws, &lin);
+        }
+        lin.kappa[2] = 0.5;
+        lin.normal[2] = [0.6, 0.8];
+        ws.disc[1] = false;
+        assert!(!seen.recurs(&ws, &lin));
+    }
 }
