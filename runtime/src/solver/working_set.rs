@@ -112,6 +112,12 @@ impl<const N: usize> WorkingSet<N> {
 
     /// A 64-bit fingerprint (FNV-1a), to notice a set seen before.
     pub fn fingerprint(&self) -> u64 {
+        self.fingerprint_with(core::iter::empty())
+    }
+
+    /// [`Self::fingerprint`] continued over the bytes of `words` (what else a caller's state
+    /// holds beside the set).
+    pub fn fingerprint_with(&self, words: impl IntoIterator<Item = u64>) -> u64 {
         let mut h = 0xcbf2_9ce4_8422_2325u64;
         let mut eat = |b: u8| h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
         for ax in 0..AXES {
@@ -125,6 +131,9 @@ impl<const N: usize> WorkingSet<N> {
         }
         for d in &self.disc {
             eat(*d as u8);
+        }
+        for w in words {
+            w.to_le_bytes().into_iter().for_each(&mut eat);
         }
         h
     }

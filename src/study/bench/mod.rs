@@ -275,8 +275,8 @@ pub fn bench_sequence(
 fn reference(tuning: &Tuning, qp: &ConeQp, sparse: &[f64], solve_condensed: bool) -> f64 {
     let within = |z: &[f64]| z.len() == qp.n && qp.max_violation(z) <= CLAIM_VIOLATION;
     let from_sparse = within(sparse).then(|| qp.objective(sparse));
-    if !solve_condensed && from_sparse.is_some() {
-        return from_sparse.unwrap_or(f64::NAN);
+    if let (false, Some(objective)) = (solve_condensed, from_sparse) {
+        return objective;
     }
     let r = reference_solver::solve_qp(qp, &tuning.reference_solver);
     let from_condensed = within(&r.z).then(|| qp.objective(&r.z));

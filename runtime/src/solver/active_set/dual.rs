@@ -264,19 +264,16 @@ impl Recurrence {
     }
 }
 
-/// The working set's fingerprint, continued (FNV-1a) over the bits of the half-planes
-/// (normals and curvature weights) of its held disc stages.
+/// The working set's fingerprint continued over the bits of the half-planes (normals and
+/// curvature weights) of its held disc stages.
 fn state_fingerprint<T: Real, const N: usize>(
     ws: &WorkingSet<N>,
     lin: &DiscLinearization<T, N>,
 ) -> u64 {
-    let mut h = ws.fingerprint();
-    for k in (0..N).filter(|&k| ws.disc[k]) {
-        for v in [lin.normal[k][0], lin.normal[k][1], lin.kappa[k]] {
-            h = (h ^ v.to_f64().to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    h
+    let held = (0..N).filter(|&k| ws.disc[k]);
+    ws.fingerprint_with(held.flat_map(|k| {
+        [lin.normal[k][0], lin.normal[k][1], lin.kappa[k]].map(|v| v.to_f64().to_bits())
+    }))
 }
 
 #[cfg(test)]
