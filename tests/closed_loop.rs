@@ -202,3 +202,30 @@ fn a_tight_work_budget_ends_few_steps_and_keeps_the_tracking() {
         exact.rmse_total
     );
 }
+
+/// In the soft tilt-rate mode the dual active-set steps hold a soft side as one more limit
+/// (on the excess its penalty weighs) and change one at a time, so they converge where the
+/// primal-dual steps, flipping every side at once, cycle. Before, the dual steps flipped the
+/// sides the same way, cycled too and ended stalled for the ADMM fallback: in this loop at
+/// steps 780 and 1281 (the benchmark algorithm, N = 150, soft, the multisine; at f0d49e6).
+#[test]
+fn soft_tilt_rate_dual_steps_finish_without_the_admm_fallback() {
+    let drive = scenario::builtin("multisine", 0.01).unwrap();
+    let cfg = SimConfig {
+        solver: SolverKind::Generated,
+        soft_tilt_rate: Some(true),
+        ..config(Algorithm::Benchmark, 150, Some(1300))
+    };
+    // The N = 150 solver's workspace needs the run threads' stack, as `mca simulate` gives it.
+    let s = std::thread::Builder::new()
+        .stack_size(mca::simulate::RUN_THREAD_STACK)
+        .spawn(move || simulate(&drive, &cfg).unwrap().summary)
+        .unwrap()
+        .join()
+        .unwrap();
+    let work = s.generated.as_ref().expect("generated solver's work");
+    assert_eq!(s.solver_failures, 0, "{:?}", s.status_counts);
+    for fallback in ["admm_refined", "admm", "unfinished"] {
+        assert_eq!(work.paths.get(fallback), None, "{:?}", work.paths);
+    }
+}

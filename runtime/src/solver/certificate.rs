@@ -47,7 +47,7 @@ impl<T: Real, const N: usize> Multipliers<T, N> {
             for ax in 0..AXES {
                 for (r, _) in held_box_rows(sp, &ws.side[ax][k]) {
                     let side = ws.side[ax][k][r];
-                    if signed_multiplier(ws, plan, Limit::Row { ax, k, r, side }) > T::ZERO {
+                    if signed_multiplier(sp, ws, plan, Limit::Row { ax, k, r, side }) > T::ZERO {
                         rows[ax][k][r] = plan.mu[ax][k][r];
                     }
                 }

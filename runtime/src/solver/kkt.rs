@@ -291,7 +291,8 @@ pub enum StepSize {
     /// optimum it takes fewer rounds than [`StepSize::All`], but its plans cross limits more
     /// often: for a step with the budget for more rounds.
     Guided,
-    /// Every wrong-signed limit dropped, none added (to reach dual feasibility).
+    /// Every wrong-signed limit dropped, soft ω sides whose penalty is on under the threshold
+    /// included, none added (to reach dual feasibility).
     Drops,
 }
 
@@ -316,7 +317,8 @@ pub enum Limit {
     },
 }
 
-/// The free hard limit the plan crosses most (relative to the limit), if any beyond `tol`.
+/// The free limit the plan crosses most (relative to the limit), if any beyond `tol`: a hard
+/// one, or a soft ω side whose penalty is off where |ω| exceeds the threshold.
 pub fn worst_crossed<T: Real, const N: usize>(
     sp: &StageProblem<'_, '_, T, N>,
     ws: &WorkingSet<N>,
@@ -340,7 +342,7 @@ pub fn worst_crossed<T: Real, const N: usize>(
         }
         for ax in 0..AXES {
             for r in 0..ROWS {
-                if !sp.is_hard_box(r) || ws.side[ax][k][r] != 0 {
+                if r == DISC || ws.side[ax][k][r] != 0 {
                     continue;
                 }
                 let (y, b) = (plan.y[ax][k][r], p.rows[r].bound);
@@ -354,19 +356,23 @@ pub fn worst_crossed<T: Real, const N: usize>(
     worst.map(|(_, l)| l)
 }
 
-/// A held limit's multiplier signed so that it is non-negative at the optimum.
+/// A held limit's multiplier signed so that it is non-negative at the optimum. A soft ω side
+/// is the limit `±ω − δ ≤ ω_th` on its excess δ (penalised by ½ w_δ δ²), so its multiplier is
+/// `w_δ (±ω − ω_th)`: negative where the penalty is on but |ω| is under the threshold.
 pub fn signed_multiplier<T: Real, const N: usize>(
+    sp: &StageProblem<'_, '_, T, N>,
     ws: &WorkingSet<N>,
     plan: &Plan<T, N>,
     limit: Limit,
 ) -> T {
     match limit {
         Limit::Row { ax, k, r, .. } => {
-            let mu = plan.mu[ax][k][r];
-            if ws.side[ax][k][r] > 0 {
-                mu
+            let side = ws.side[ax][k][r];
+            let sign = if side > 0 { T::ONE } else { -T::ONE };
+            if sp.is_hard_box(r) {
+                sign * plan.mu[ax][k][r]
             } else {
-                -mu
+                sp.w_delta() * (sign * plan.y[ax][k][r] - sp.p.rows[r].bound)
             }
         }
         Limit::Disc { k } => plan.nu[k],
@@ -492,6 +498,12 @@ pub fn update<T: Real, const N: usize>(
                         0
                     } else {
                         side
+                    };
+                    // Dropping only: a side on the wrong one of the threshold is turned off.
+                    let want = if size != StepSize::Drops || want == side {
+                        want
+                    } else {
+                        0
                     };
                     (want != side).then_some(Edit::Row(ax, k, r, want))
                 };

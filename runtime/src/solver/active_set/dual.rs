@@ -1,5 +1,6 @@
 //! The refinement's dual active-set steps (Goldfarb and Idnani 1983): the rounds that
-//! follow the primal-dual ones when those stall, each adding the most crossed limit.
+//! follow the primal-dual ones when those stall, each adding the most crossed limit (a soft
+//! tilt-rate side included).
 
 use super::*;
 
@@ -8,12 +9,14 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     /// wrong-signed limit is dropped until the plan is dual feasible; then the most crossed
     /// free limit is added and the plan moves along the segment to the plan that holds it,
     /// as far as every other held multiplier keeps its sign; a limit whose multiplier reaches
-    /// zero first is dropped and the step goes on. The dual objective rises at every step,
-    /// so no working set recurs. When nothing is crossed, the disc's half-planes are turned
-    /// (Newton) and the soft tilt-rate sides updated, and the steps resume; a turn can undo
-    /// that rise, so a full solve whose working set and half-planes recur (its plan, and so
-    /// every later move, repeats) ends the steps as stalled, for the fallback. `resolve`: the
-    /// current plan is not `ws`'s and must be solved first.
+    /// zero first is dropped and the step goes on. A soft ω side is one more limit here, on
+    /// the excess that its penalty weighs ([`kkt::signed_multiplier`]), so the sides too
+    /// change one at a time. The dual objective rises at every step, so no working set
+    /// recurs. When nothing is crossed, the disc's half-planes are turned (Newton) and the
+    /// steps resume; a turn can undo that rise, so a full solve whose working set and
+    /// half-planes recur (its plan, and so every later move, repeats) ends the steps as
+    /// stalled, for the fallback. `resolve`: the current plan is not `ws`'s and must be
+    /// solved first.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn dual_steps(
         &mut self,
@@ -92,7 +95,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             let Some(added) = pending else {
                 return Outcome::Stalled;
             };
-            match self.step_toward(ws, added, full, kkt_full, tol, counts) {
+            match self.step_toward(sp, ws, added, full, kkt_full, tol, counts) {
                 Ok(true) => {
                     pending = None;
                     fresh = true;
@@ -108,9 +111,10 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     }
 
     /// The dual steps' next move from the current plan (of `ws`), nothing pending: drop every
-    /// wrong-signed limit until the plan is dual feasible, else add the most crossed free
-    /// limit, else (nothing crossed, yet not optimal: the disc's linearisation or the soft
-    /// sides are off) turn the half-planes and update the soft sides.
+    /// wrong-signed limit until the plan is dual feasible (a soft ω side whose penalty is on
+    /// under the threshold is one), else add the most crossed free limit (a soft side whose
+    /// penalty is off over it is one), else (nothing crossed, yet not optimal: the disc's
+    /// linearisation is off) turn the half-planes.
     fn next_dual_move(
         &mut self,
         sp: &StageProblem<'_, '_, T, N>,
@@ -120,14 +124,12 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         counts: &mut RefineCounts,
     ) -> DualMove {
         let plan = &self.plans[self.current];
-        let before = *ws;
-        if self.kkt.dual > tol.dual {
-            kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
-            if *ws == before {
-                return DualMove::Stalled;
-            }
+        if kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops).any() {
             counts.working_set_steps += 1;
             return DualMove::Resolve { chord: false };
+        }
+        if self.kkt.dual > tol.dual {
+            return DualMove::Stalled;
         }
         match kkt::worst_crossed(sp, ws, plan, tol) {
             Some(limit) => {
@@ -142,13 +144,11 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 DualMove::Add(limit)
             }
             None => {
-                let turned = turn(ws, lin, plan, tol, N);
-                kkt::update(sp, ws, plan, &self.kkt, tol, StepSize::Drops);
-                if !turned && *ws == before {
+                if !turn(ws, lin, plan, tol, N) {
                     return DualMove::Stalled;
                 }
                 DualMove::Resolve {
-                    chord: *ws == before && self.solver.can_resolve(ws, lin),
+                    chord: self.solver.can_resolve(ws, lin),
                 }
             }
         }
@@ -159,8 +159,10 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     /// `Ok(true)`: the whole way (`full` is the current plan); `Ok(false)`: to where a
     /// multiplier reaches zero, whose limit is dropped (the added one stays pending);
     /// `Err(Stalled)` if the added limit's own multiplier comes out wrong-signed.
+    #[allow(clippy::too_many_arguments)]
     fn step_toward(
         &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
         ws: &mut WorkingSet<N>,
         added: Limit,
         full: usize,
@@ -170,12 +172,20 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     ) -> Result<bool, Outcome> {
         let (mut t, mut blocking) = (T::ONE, None);
         let (cur, next) = (&self.plans[self.current], &self.plans[full]);
-        let floor = tol.dual * kkt_full.mu_scale.max(self.kkt.mu_scale);
+        // How far a multiplier may be wrong-signed: the KKT check's tolerances (a soft side's
+        // is its band around the threshold).
+        let hard_floor = tol.dual * kkt_full.mu_scale.max(self.kkt.mu_scale);
+        let floor = |limit: Limit| match limit {
+            Limit::Row { r, .. } if !sp.is_hard_box(r) => {
+                sp.w_delta() * sp.p.rows[r].bound * tol.primal
+            }
+            _ => hard_floor,
+        };
         // Holding a crossed limit gives it a positive multiplier (its violation over its
         // curvature in the held set's projected Hessian); a wrong sign means that
         // curvature is lost to rounding (the limit nearly depends on the held ones), and
         // the steps would only cycle between holding and dropping it.
-        if signed_multiplier(ws, next, added) < -floor {
+        if signed_multiplier(sp, ws, next, added) < -floor(added) {
             return Err(Outcome::Stalled);
         }
         for_each_held(ws, |limit| {
@@ -183,10 +193,10 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 return;
             }
             let (a, b) = (
-                signed_multiplier(ws, cur, limit),
-                signed_multiplier(ws, next, limit),
+                signed_multiplier(sp, ws, cur, limit),
+                signed_multiplier(sp, ws, next, limit),
             );
-            if b < -floor && a > b {
+            if b < -floor(limit) && a > b {
                 let ti = a.max(T::ZERO) / (a - b);
                 if ti < t {
                     t = ti;

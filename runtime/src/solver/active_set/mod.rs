@@ -614,7 +614,7 @@ fn two_plans<T, const N: usize>(
     }
 }
 
-/// Calls `f` with every held hard limit of `ws`.
+/// Calls `f` with every held limit of `ws` (soft ω sides included).
 fn for_each_held<const N: usize>(ws: &WorkingSet<N>, mut f: impl FnMut(Limit)) {
     for k in 0..N {
         if ws.disc[k] {
