@@ -13,6 +13,7 @@
 //! to the step's [`Budget`].
 
 mod dual;
+mod progress;
 
 use super::budget::{plan_tail_cost, stationarity_cost, Budget, Cost};
 use super::certificate;
@@ -26,6 +27,7 @@ use super::stage_problem::StageProblem;
 use super::working_set::WorkingSet;
 use crate::problem::{AXES, ROWS};
 use crate::real::Real;
+use progress::Progress;
 
 /// How a refinement ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,7 +68,8 @@ pub struct RefineCounts {
 
 /// Rounds of the last working sets remembered to notice a cycle.
 const HISTORY: usize = 8;
-/// Primal-dual rounds before the dual steps take over, unless they cycle or stall first. The
+/// Primal-dual rounds before the dual steps take over, unless they cycle, stall or stop
+/// making progress ([`progress`]) first. The
 /// primal-dual steps change many limits at once and usually converge in a few rounds; after a
 /// large change of the references (a step without preview) they need more, and the dual steps,
 /// one limit per solve, cost far more than the rounds they replace (README: measurements).
@@ -83,10 +86,15 @@ const CHORDS: u32 = 4;
 /// round is a full solve (a chord step costs about a third of one).
 const CHORD_GAIN: f64 = 4.0;
 /// The step's plan solve from which a plan that misses the KKT check may be certified by the
-/// duality-gap bound ([`certificate`]), once per step: a bound costs about half a two-axis
-/// solve, more than the first rounds' turns and steps usually need to finish, and one that
-/// fails says that the wrong-signed multipliers still matter.
+/// duality-gap bound ([`certificate`]): a bound costs about half a two-axis solve, more than
+/// the first rounds' turns and steps usually need to finish, and one that fails says that the
+/// wrong-signed multipliers still matter. Each later bound waits for twice the solves of the
+/// one before (the 3rd, 6th, 12th), so failed bounds cost at most a sixth of the solves; a
+/// step whose rounds converge slowly onto plans that cross limits by less than the certified
+/// violation ends on one of them.
 const CERTIFY_FROM: u32 = 3;
+/// Duality-gap bounds a step computes at most.
+const CERTIFICATES: u32 = 3;
 /// Rounds of a step kept in the diagnostic log.
 pub const LOG: usize = 32;
 
@@ -300,9 +308,10 @@ impl<T: Real, const N: usize> Refinement<T, N> {
     /// solver's promise. Its violation must be at most `tol.certified_violation`; then
     /// either every multiplier has its sign and stationarity holds to `tol` (the plan is the
     /// exact optimum of the problem with the limits it crosses moved out by at most that
-    /// much), or, in hard tilt-rate mode from the step's `CERTIFY_FROM`-th plan solve and
-    /// once per step, its objective is within `tol.certified_gap` of the duality-gap bound
-    /// ([`certificate::dual_bound`], charged to the budget: `Err` when it does not fit).
+    /// much), or, in hard tilt-rate mode at the step's [`CERTIFY_FROM`]-th plan solve and
+    /// after (at most [`CERTIFICATES`] times), its objective is within `tol.certified_gap` of
+    /// the duality-gap bound ([`certificate::dual_bound`], charged to the budget: `Err` when
+    /// it does not fit).
     fn certifies(
         &mut self,
         sp: &StageProblem<'_, '_, T, N>,
@@ -330,7 +339,10 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             counts.certified = stationary;
             return Ok(stationary);
         }
-        if sp.soft || counts.solves + counts.resolves < CERTIFY_FROM || counts.certificates > 0 {
+        let solves = counts.solves + counts.resolves;
+        let due =
+            counts.certificates < CERTIFICATES && solves >= CERTIFY_FROM << counts.certificates;
+        if sp.soft || !due {
             return Ok(false);
         }
         if !budget.take(plan_tail_cost(N, false)) {
@@ -446,7 +458,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
 
     /// Refines `ws` (and the disc's linearisation `lin`) for at most `rounds` solves:
     /// primal-dual working-set steps (at most `PRIMAL_DUAL_ROUNDS`), then dual steps if
-    /// those cycle, stall or do not converge.
+    /// those cycle, stall, stop making progress or do not converge.
     #[allow(clippy::too_many_arguments)]
     pub fn refine(
         &mut self,
@@ -469,6 +481,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         );
         // Where the dual steps take over, whether their first set must be solved first.
         let mut dual_from = None;
+        let mut progress = Progress::start();
         while used < rounds {
             used += 1;
             let before_solve = budget.spent().0;
@@ -502,6 +515,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 Ok(false) => {}
                 Err(e) => return e,
             }
+            let stalled = progress.stalled(&self.kkt, tol);
             let plan = &self.plans[self.current];
             let before = *ws;
             // The guided step where the budget leaves room for the rounds it may take; else
@@ -544,7 +558,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 solver.can_resolve(ws, lin)
             });
             self.chord_from = chord.then_some(self.current);
-            if used == PRIMAL_DUAL_ROUNDS && used < rounds {
+            if (used == PRIMAL_DUAL_ROUNDS || stalled) && used < rounds {
                 *ws = before;
                 dual_from = Some(false);
                 break;
