@@ -489,7 +489,7 @@ pub fn update<T: Real, const N: usize>(
                 } else {
                     // Soft ω: on where the excess is (kept within the tolerance band).
                     debug_assert_eq!(r, OMEGA);
-                    let band = b * tol.primal;
+                    let band = sp.soft_band(r, tol.primal);
                     let want = if y > b + band {
                         1
                     } else if y < -b - band {

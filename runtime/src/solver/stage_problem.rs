@@ -157,6 +157,13 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
         self.p.stage_scale * self.p.w_delta
     }
 
+    /// The band around soft row r's threshold within which its penalty may be on or off
+    /// (the KKT check's relative primal tolerance times the threshold).
+    #[inline(always)]
+    pub fn soft_band(&self, r: usize, primal_tol: T) -> T {
+        self.p.rows[r].bound * primal_tol
+    }
+
     /// Whether row r is a hard limit in this step (every box row but a soft ω; not the disc).
     #[inline(always)]
     pub fn is_hard_box(&self, r: usize) -> bool {

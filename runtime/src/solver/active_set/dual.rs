@@ -177,7 +177,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         let hard_floor = tol.dual * kkt_full.mu_scale.max(self.kkt.mu_scale);
         let floor = |limit: Limit| match limit {
             Limit::Row { r, .. } if !sp.is_hard_box(r) => {
-                sp.w_delta() * sp.p.rows[r].bound * tol.primal
+                sp.w_delta() * sp.soft_band(r, tol.primal)
             }
             _ => hard_floor,
         };

@@ -6,8 +6,8 @@
 //! horizon, do not, and the dual steps (one limit at a time, the dual objective rising) are
 //! then the cheaper way to the optimum.
 
-use super::super::kkt::{Kkt, KktTolerances};
 use crate::real::Real;
+use crate::solver::kkt::{Kkt, KktTolerances};
 
 /// Primal-dual rounds in a row without progress after which the dual steps take over.
 pub(super) const ROUNDS_WITHOUT_PROGRESS: u32 = 2;
