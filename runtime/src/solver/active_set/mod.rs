@@ -533,6 +533,9 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             // the stationarity tolerance ([`DEFER_TURN`]), so that the next solve keeps those
             // stages' factors.
             let defer_from = before.changed_stages(&next).map_or(N, |(_, high)| high + 1);
+            // Where the rounds hand over below, the dual steps start from this plan: its own
+            // half-planes, not the turned ones.
+            let lin_before = *lin;
             let turned = turn(ws, lin, plan, tol, defer_from);
             *ws = next;
             take_new_half_planes(ws, &before, lin, plan);
@@ -542,7 +545,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             let cycled = changes.any() && self.history.contains(&ws.fingerprint());
             if (!changes.any() && !turned) || cycled {
                 // A stall or a cycle: dual steps from the current plan's set.
-                *ws = before;
+                (*ws, *lin) = (before, lin_before);
                 dual_from = Some(false);
                 break;
             }
@@ -559,7 +562,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             });
             self.chord_from = chord.then_some(self.current);
             if (used == PRIMAL_DUAL_ROUNDS || stalled) && used < rounds {
-                *ws = before;
+                (*ws, *lin) = (before, lin_before);
                 dual_from = Some(false);
                 break;
             }
