@@ -27,6 +27,7 @@ impl<T: Real, const N: usize> Default for DiscLinearization<T, N> {
 impl<T: Real, const N: usize> DiscLinearization<T, N> {
     /// Takes stage k's half-plane at the point `s` with multiplier `nu`; false if `s` is
     /// the centre (no direction).
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN norm is refused too
     pub fn take_at(&mut self, k: usize, s: [T; AXES], nu: T) -> bool {
         let norm = (s[0] * s[0] + s[1] * s[1]).sqrt();
         if !(norm > T::ZERO) {

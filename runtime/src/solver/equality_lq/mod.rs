@@ -237,6 +237,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
     /// pass then. `meter(p)` is called as each stage starts, with the equalities it holds
     /// (its own and the carried ones); false stops the pass with [`LqError::OutOfBudget`]
     /// (the factors then hold a mix of two passes, and the next pass must be full).
+    #[allow(clippy::too_many_arguments)]
     pub fn factor_from(
         &mut self,
         top: usize,

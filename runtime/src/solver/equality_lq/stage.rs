@@ -339,6 +339,7 @@ fn downdate_upper_pairs<T: Real, const S: usize, const M: usize, const Q: usize>
 /// the row, of those whose input part is still above `rank2` (squared, relative) of its own
 /// at the start; none if no row has one left.
 #[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN norm is no pivot either
 fn best_pivot<T: Real, const S: usize, const M: usize, const P: usize>(
     phi: &[[T; S]; P],
     e: &[[T; M]; P],
