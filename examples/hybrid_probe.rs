@@ -52,7 +52,7 @@ fn csv_row(csv: &mut impl std::io::Write, i: usize, us: f64, stats: &mca_runtime
     let c = stats.refine;
     writeln!(
         csv,
-        "{i},{us:.2},{},{},{},{},{},{},{},{},{:?},{},{},{}",
+        "{i},{us:.2},{},{},{},{},{},{},{},{},{:?},{},{},{},{},{}",
         stats.work,
         c.solves,
         c.joint_solves,
@@ -64,13 +64,15 @@ fn csv_row(csv: &mut impl std::io::Write, i: usize, us: f64, stats: &mca_runtime
         stats.path,
         c.resolves,
         c.stationarity_sweeps,
-        c.certificates
+        c.certificates,
+        c.factored.responses,
+        c.factored.updates
     )
     .unwrap();
 }
 
 /// The per-step CSV's header.
-const CSV_HEADER: &str = "step,us,work,solves,joint_solves,axis_stages,axis_rows,joint_stages,joint_rows,admm_iterations,path,resolves,stationarity_sweeps,certificates";
+const CSV_HEADER: &str = "step,us,work,solves,joint_solves,axis_stages,axis_rows,joint_stages,joint_rows,admm_iterations,path,resolves,stationarity_sweeps,certificates,responses,updates";
 
 /// Prints the rounds of the step that just ran.
 fn print_rounds<const N: usize>(

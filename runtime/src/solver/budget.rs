@@ -40,6 +40,20 @@ pub const fn resolve_cost(n: usize) -> Cost {
     Cost(14 * n as u32)
 }
 
+/// One response of the two-axis factors to a changed row over `n` stages
+/// ([`super::equality_lq::EqualityLq::respond`]: the backward pass's vector part, a forward
+/// pass and the copies that keep the factors' own solution): 24/16 of a unit per stage.
+pub const fn response_cost(n: usize) -> Cost {
+    Cost(24 * n as u32)
+}
+
+/// The plan of `changes` changed rows from their responses on kept factors over `n` stages
+/// ([`super::equality_lq::schur`]: the kept solution plus each response times its unknown):
+/// 2/16 of a unit per stage and change.
+pub const fn combine_cost(n: usize, changes: usize) -> Cost {
+    Cost(2 * (n * changes) as u32)
+}
+
 /// The backward pass's vector part alone over `n` stages of one axis without equalities (the
 /// certificate's bound, [`super::certificate`]): 6/16 of a unit per stage, priced from the
 /// two-axis pass's 14/16 for half the state and no eliminations, not fitted.

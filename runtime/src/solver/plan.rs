@@ -12,10 +12,11 @@
 //! a new step starts from half-planes extrapolated along the circle
 //! ([`DiscLinearization::extrapolated`], in [`super::disc_linearization`]).
 
-use super::budget::{factor_stage_cost, resolve_cost, Budget};
+use super::budget::{combine_cost, factor_stage_cost, resolve_cost, response_cost, Budget};
 use super::dense::ChainModel;
 use super::disc_linearization::DiscLinearization;
-use super::equality_lq::{Equalities, Equality, EqualityLq, LqError, Tolerances};
+use super::equality_lq::schur::{Change, Responses};
+use super::equality_lq::{Equalities, Equality, EqualityLq, LqError, Solution, Tolerances};
 use super::stage_problem::{StageProblem, DISC, OMEGA};
 use super::working_set::WorkingSet;
 use crate::problem::{AXES, NU, NX, ROWS};
@@ -27,6 +28,9 @@ const AXIS_EQUALITIES: usize = NX;
 const JOINT_EQUALITIES: usize = 8;
 /// States of the two-axis problem.
 const JOINT_X: usize = AXES * NX;
+/// Changed box rows a two-axis solve may make on kept factors ([`Responses`]); more are
+/// refactored.
+const UPDATES: usize = 6;
 /// Inputs of the two-axis problem.
 const JOINT_U: usize = AXES * NU;
 
@@ -123,6 +127,10 @@ pub struct FactorCounts {
     pub joint_stages: u32,
     /// Equalities summed over the two-axis stages.
     pub joint_rows: u32,
+    /// Responses of kept two-axis factors to a changed box row ([`response_cost`]).
+    pub responses: u32,
+    /// Two-axis plans solved on kept factors from those responses (no backward pass).
+    pub updates: u32,
 }
 
 impl FactorCounts {
@@ -142,6 +150,16 @@ impl FactorCounts {
         }
         true
     }
+
+    /// Takes the price of one response over `n` stages from `budget` and counts it; false,
+    /// nothing taken or counted, if it does not fit.
+    fn charge_response(&mut self, budget: &mut Budget, n: usize) -> bool {
+        if !budget.take(response_cost(n)) {
+            return false;
+        }
+        self.responses += 1;
+        true
+    }
 }
 
 /// The workspace that turns a working set into its plan.
@@ -150,7 +168,11 @@ impl FactorCounts {
 /// (or half-plane) changed since the last solve of the same kind: per axis when the disc is
 /// free, for both axes together when it is held (a working-set step often changes one limit
 /// of one axis). The later stages' factors and cost-to-go are kept
-/// ([`EqualityLq::factor_from`]).
+/// ([`EqualityLq::factor_from`]). A two-axis working set that differs from the factors' own
+/// in a few rows (box rows, or the disc's half-plane and curvature at a stage) is solved on
+/// the kept factors instead, from one response per changed row ([`Responses`]), where that
+/// is priced below the backward pass it replaces: a change near the horizon's end, which a
+/// new pass would refactor nearly whole, costs a response.
 #[derive(Clone, Debug)]
 pub struct PlanSolver<T, const N: usize> {
     axes: [EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>; AXES],
@@ -164,6 +186,10 @@ pub struct PlanSolver<T, const N: usize> {
     /// Whether the two-axis factors' feed-forward terms are still those of their own pass
     /// (not of a [`PlanSolver::resolve_turned`]), so that a pass may resume on them.
     joint_resumable: bool,
+    /// Responses of the two-axis factors to changed box rows, and the last plan solved from
+    /// them ([`equality_lq::schur`](super::equality_lq::schur)).
+    responses: Responses<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES, UPDATES>,
+    updated: Solution<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES>,
     chain: ChainModel<T>,
     tol: Tolerances<T>,
 }
@@ -178,6 +204,8 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             joint: EqualityLq::default(),
             joint_factored: None,
             joint_resumable: false,
+            responses: Responses::default(),
+            updated: Solution::default(),
             chain,
             tol,
         }
@@ -339,8 +367,12 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             g
         };
         let stages = self.joint_stages(ws, lin);
+        if stages > 0 && self.solve_on_kept_factors(sp, ws, lin, stages, plan, budget, counts)? {
+            return Ok(());
+        }
         // Until this pass succeeds the factors hold a mix of two working sets.
         self.joint_factored = None;
+        self.responses.clear();
         let lq = &mut self.joint;
         if stages > 0 {
             lq.factor_from(
@@ -380,6 +412,175 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         self.joint_factored = Some((*ws, *lin));
         self.joint_resumable = true;
         self.read_joint(sp, ws, plan)
+    }
+
+    /// The plan of `ws` on the two-axis factors of another working set, where the two differ
+    /// in a few hard box rows only (the same disc stages, half-planes and soft rows; no row
+    /// moved from one bound to the other) and responding to them ([`Responses`]) is priced
+    /// below refactoring the `stages` stages a new pass would run: `Ok(true)` if solved so,
+    /// `Ok(false)` if a factorization must decide (also where the changes' Schur complement
+    /// is singular). Each response is charged to `budget` ([`response_cost`]) as it starts.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_on_kept_factors(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &WorkingSet<N>,
+        lin: &DiscLinearization<T, N>,
+        stages: usize,
+        plan: &mut Plan<T, N>,
+        budget: &mut Budget,
+        counts: &mut FactorCounts,
+    ) -> Result<bool, LqError> {
+        let Some((done, done_lin)) = &self.joint_factored else {
+            return Ok(false);
+        };
+        if !self.joint_resumable {
+            return Ok(false);
+        }
+        // The changes, with the row each one is (axis, row; the disc as axis `AXES`).
+        let mut changes = [(0, Change::Dropped { slot: 0 }); UPDATES];
+        let mut rows = [(0, 0); UPDATES];
+        let mut m = 0;
+        let mut push = |k: usize, change: Change<T, JOINT_X>, row: (usize, usize)| {
+            if m == UPDATES {
+                return false;
+            }
+            (changes[m], rows[m]) = ((k, change), row);
+            m += 1;
+            true
+        };
+        let c = sp.row_vector(DISC);
+        let both =
+            |n: [T; AXES]| -> [T; JOINT_X] { core::array::from_fn(|i| n[i / NX] * c[i % NX]) };
+        let tangent = |n: [T; AXES]| both([-n[1], n[0]]);
+        let radius = sp.p.rows[DISC].bound;
+        for k in 0..N {
+            let mut slot = 0;
+            for ax in 0..AXES {
+                for r in 0..ROWS {
+                    let (now, was) = (ws.side[ax][k][r], done.side[ax][k][r]);
+                    if now != was {
+                        let change = if !sp.is_hard_box(r) || (now != 0 && was != 0) {
+                            return Ok(false);
+                        } else if was == 0 {
+                            let b = sp.p.rows[r].bound;
+                            let mut phi = [T::ZERO; JOINT_X];
+                            phi[NX * ax..NX * (ax + 1)].copy_from_slice(&sp.row_vector(r));
+                            Change::Added {
+                                phi,
+                                d: if now > 0 { b } else { -b },
+                            }
+                        } else {
+                            Change::Dropped { slot }
+                        };
+                        if !push(k, change, (ax, r)) {
+                            return Ok(false);
+                        }
+                    }
+                    slot += (was != 0 && sp.is_hard_box(r)) as usize;
+                }
+            }
+            // The disc: its half-plane and curvature taken away where the factors hold it
+            // and `ws` does not, or holds it turned; added where `ws` holds it so.
+            let turned = ws.disc[k]
+                && done.disc[k]
+                && (lin.normal[k] != done_lin.normal[k] || lin.kappa[k] != done_lin.kappa[k]);
+            if done.disc[k] && (!ws.disc[k] || turned) {
+                let kappa = done_lin.kappa[k];
+                let v = tangent(done_lin.normal[k]);
+                if !push(k, Change::Dropped { slot }, (AXES, DISC))
+                    || (kappa > T::ZERO
+                        && !push(k, Change::Curvature { v, kappa: -kappa }, (AXES, DISC)))
+                {
+                    return Ok(false);
+                }
+            }
+            if ws.disc[k] && (!done.disc[k] || turned) {
+                let (n, kappa) = (lin.normal[k], lin.kappa[k]);
+                let added = Change::Added {
+                    phi: both(n),
+                    d: radius,
+                };
+                if !push(k, added, (AXES, DISC))
+                    || (kappa > T::ZERO
+                        && !push(
+                            k,
+                            Change::Curvature {
+                                v: tangent(n),
+                                kappa,
+                            },
+                            (AXES, DISC),
+                        ))
+                {
+                    return Ok(false);
+                }
+            }
+        }
+        let changes = &changes[..m];
+        let Some(missing) = self.responses.missing(changes) else {
+            return Ok(false);
+        };
+        let respond = missing as u32 * response_cost(N).0 + combine_cost(N, m).0;
+        if respond >= stages as u32 * factor_stage_cost(true, 0).0 {
+            return Ok(false);
+        }
+        if !budget.take(combine_cost(N, m)) {
+            return Err(LqError::OutOfBudget);
+        }
+        let done = *done;
+        let mut alpha = [T::ZERO; UPDATES];
+        let solved = self.responses.solve(
+            &mut self.joint,
+            &self.chain,
+            &self.tol,
+            changes,
+            || counts.charge_response(budget, N),
+            &mut self.updated,
+            &mut alpha,
+        );
+        match solved {
+            Ok(()) => {}
+            Err(LqError::OutOfBudget) => return Err(LqError::OutOfBudget),
+            Err(_) => return Ok(false),
+        }
+        counts.updates += 1;
+        let z = &self.updated;
+        for k in 0..N {
+            // The kept factors' own equalities at stage k, in the order they were given.
+            let mut slot = 0;
+            for ax in 0..AXES {
+                plan.u[ax][k] = [z.u[k][NU * ax], z.u[k][NU * ax + 1]];
+                plan.x[ax][k].copy_from_slice(&z.x[k][NX * ax..NX * (ax + 1)]);
+                plan.y[ax][k] = sp.rows_of(&plan.x[ax][k]);
+                for r in 0..ROWS {
+                    let hard = sp.is_hard_box(r);
+                    let (now, was) = (
+                        hard && ws.side[ax][k][r] != 0,
+                        hard && done.side[ax][k][r] != 0,
+                    );
+                    plan.mu[ax][k][r] = match (now, was) {
+                        (true, true) => z.mu[k].get(slot).copied().unwrap_or(T::ZERO),
+                        (true, false) => (0..m)
+                            .find(|&j| changes[j].0 == k && rows[j] == (ax, r))
+                            .map_or(T::ZERO, |j| alpha[j]),
+                        _ => T::ZERO,
+                    };
+                    slot += was as usize;
+                }
+            }
+            // The disc's multiplier: the kept one, or the added half-plane's unknown.
+            let added = (0..m).find(|&j| {
+                changes[j].0 == k
+                    && rows[j] == (AXES, DISC)
+                    && matches!(changes[j].1, Change::Added { .. })
+            });
+            plan.nu[k] = match (ws.disc[k], added) {
+                (false, _) => T::ZERO,
+                (true, Some(j)) => alpha[j],
+                (true, None) => z.mu[k].get(slot).copied().unwrap_or(T::ZERO),
+            };
+        }
+        Ok(true)
     }
 
     /// Whether [`Self::resolve_turned`] can turn the two-axis factors to `lin`: they hold

@@ -33,6 +33,7 @@
 //! stage k − 1), so `(μ, η_{k+1}) = Cᵀ (ν_k, η_k)` with C the stage's elimination
 //! coefficients and η_0 = 0.
 
+pub mod schur;
 mod stage;
 
 use super::dense::{dot, solve_lower, solve_upper_t, ChainModel};
@@ -144,6 +145,73 @@ impl<T: Real> Tolerances<T> {
                 consistent: T::of(1e-3),
             }
         }
+    }
+}
+
+/// The solution of a block's problem on one working set: inputs, states and the multipliers
+/// of each stage's own equalities (as [`EqualityLq`]'s public fields).
+#[derive(Clone, Copy, Debug)]
+pub struct Solution<T, const N: usize, const S: usize, const M: usize, const P: usize> {
+    /// Inputs u_k.
+    pub u: [[T; M]; N],
+    /// States x_{k+1}.
+    pub x: [[T; S]; N],
+    /// Multipliers of each stage's own equalities, in the order given.
+    pub mu: [[T; P]; N],
+}
+
+impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize> Default
+    for Solution<T, N, S, M, P>
+{
+    fn default() -> Self {
+        Self {
+            u: [[T::ZERO; M]; N],
+            x: [[T::ZERO; S]; N],
+            mu: [[T::ZERO; P]; N],
+        }
+    }
+}
+
+/// What a vector pass and a forward pass overwrite: the stages' feed-forward terms, Γ_0's
+/// targets and the solution, kept by [`EqualityLq::respond`] to put back.
+struct FeedForward<T, const N: usize, const S: usize, const M: usize, const P: usize> {
+    wv: [[[T; 1]; M]; N],
+    ff: [[T; M]; N],
+    nu_ff: [[T; M]; N],
+    gamma0: Equalities<T, S, P>,
+    pivot_nu: [[T; M]; N],
+    solution: Solution<T, N, S, M, P>,
+}
+
+impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
+    FeedForward<T, N, S, M, P>
+{
+    fn of(lq: &EqualityLq<T, N, S, M, P>) -> Self {
+        Self {
+            wv: core::array::from_fn(|k| lq.stages[k].wv),
+            ff: core::array::from_fn(|k| lq.stages[k].ff),
+            nu_ff: core::array::from_fn(|k| lq.stages[k].nu_ff),
+            gamma0: lq.gamma0,
+            pivot_nu: lq.pivot_nu,
+            solution: Solution {
+                u: lq.u,
+                x: lq.x,
+                mu: lq.mu,
+            },
+        }
+    }
+
+    fn restore(&self, lq: &mut EqualityLq<T, N, S, M, P>) {
+        for (k, st) in lq.stages.iter_mut().enumerate() {
+            st.wv = self.wv[k];
+            st.ff = self.ff[k];
+            st.nu_ff = self.nu_ff[k];
+        }
+        lq.gamma0 = self.gamma0;
+        lq.pivot_nu = self.pivot_nu;
+        lq.u = self.solution.u;
+        lq.x = self.solution.x;
+        lq.mu = self.solution.mu;
     }
 }
 
@@ -389,6 +457,36 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize>
             e.d = d;
         }
         Ok(())
+    }
+
+    /// The solution's response to a perturbation of the problem the factors hold, into
+    /// `out`: the solution from `x_0 = 0` with only the perturbation as linear terms
+    /// (`linear(k, q)` adds to stage k's) and targets (`targets(k, d)` writes stage k's own,
+    /// in the order the factors were given them). The solution is affine in the linear terms,
+    /// the targets and x_0, so the solution with a multiple of the perturbation added is the
+    /// kept one plus that multiple of the response. The factors' own feed-forward terms and
+    /// solution are restored after, so the kept solution stays readable and a later pass may
+    /// still resume on the factors. [`LqError::Inconsistent`] if the perturbation would have
+    /// to move x_0 (it reaches Γ_0).
+    pub fn respond(
+        &mut self,
+        chain: &ChainModel<T>,
+        tol: &Tolerances<T>,
+        linear: impl FnMut(usize, &mut [T; S]),
+        targets: impl FnMut(usize, &mut [T; P]),
+        out: &mut Solution<T, N, S, M, P>,
+    ) -> Result<(), LqError> {
+        let kept = FeedForward::of(self);
+        let answered = self
+            .resolve(chain, linear, targets)
+            .and_then(|()| self.solve(chain, &[T::ZERO; S], tol));
+        if answered.is_ok() {
+            out.u = self.u;
+            out.x = self.x;
+            out.mu = self.mu;
+        }
+        kept.restore(self);
+        answered
     }
 
     /// The forward pass from `x0`: inputs, states and the multipliers of every equality.

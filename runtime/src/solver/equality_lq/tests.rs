@@ -331,3 +331,134 @@ fn resolve_on_kept_factors_equals_a_full_pass_with_the_new_linear_terms_and_targ
         assert!((dot(&phi, &lq.x[k]) - d).abs() < 1e-12, "stage {k}");
     }
 }
+
+#[test]
+fn rows_changed_on_kept_factors_equal_a_new_factorization() {
+    use super::schur::{Change, Responses};
+    // W₀: rows at three stages, stage 5's carried down to stage 4.
+    let base = [
+        (1, row(0, [0.0, 1.0, 0.0]), 0.01),
+        (3, row(1, [1.0, 0.0, 0.0]), 0.02),
+        (5, row(0, [1.0, 0.0, 0.0]), 0.1),
+        (5, row(0, [0.0, 1.0, 0.0]), 0.0),
+    ];
+    let mut lq = EqualityLq::<f64, N, S, M, 6>::default();
+    factor_solve(&mut lq, N - 1, &base, 0.0);
+    let kept = (lq.u, lq.x, lq.mu);
+    let tol = Tolerances::for_precision();
+    let mut responses = Responses::<f64, N, S, M, 6, 4>::default();
+    // Stage 3's row dropped (slot 0), one row added at stage 4 and one at stage 5.
+    let added = [
+        (4, row(1, [0.0, 1.0, 0.0]), -0.015),
+        (5, row(1, [1.0, 0.2, 0.0]), 0.03),
+    ];
+    let changes: Vec<(usize, Change<f64, S>)> = [(3, Change::Dropped { slot: 0 })]
+        .into_iter()
+        .chain(
+            added
+                .iter()
+                .map(|&(k, phi, d)| (k, Change::Added { phi, d })),
+        )
+        .collect();
+    assert_eq!(responses.missing(&changes), Some(3));
+    let mut out = Solution::default();
+    let mut alpha = [0.0; 4];
+    let mut charged = 0;
+    responses
+        .solve(
+            &mut lq,
+            &chain(),
+            &tol,
+            &changes,
+            || {
+                charged += 1;
+                true
+            },
+            &mut out,
+            &mut alpha,
+        )
+        .unwrap();
+    assert_eq!(charged, 3);
+    // The factors' own solution is as it was.
+    assert_eq!((lq.u, lq.x, lq.mu), kept);
+    // A new factorization of the changed set, its rows in each stage's order.
+    let changed: Vec<_> = base
+        .iter()
+        .filter(|(k, _, _)| *k != 3)
+        .chain(&added)
+        .copied()
+        .collect();
+    let mut fresh = EqualityLq::<f64, N, S, M, 6>::default();
+    factor_solve(&mut fresh, N - 1, &changed, 0.0);
+    let close = |a: &[f64], b: &[f64]| {
+        let scale = b.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-10 * scale)
+    };
+    assert!(
+        close(out.u.as_flattened(), fresh.u.as_flattened()),
+        "{:?}\n{:?}",
+        out.u,
+        fresh.u
+    );
+    assert!(close(out.x.as_flattened(), fresh.x.as_flattened()));
+    // Multipliers: the kept rows' in the factors' order, the added rows' as their unknowns,
+    // the dropped row's zero.
+    let scale = fresh
+        .mu
+        .as_flattened()
+        .iter()
+        .fold(1.0f64, |m, v| m.max(v.abs()));
+    let near = |a: f64, b: f64| (a - b).abs() <= 1e-10 * scale;
+    assert!(near(out.mu[1][0], fresh.mu[1][0]));
+    assert!(
+        near(out.mu[3][0], 0.0),
+        "dropped row's multiplier {}",
+        out.mu[3][0]
+    );
+    assert!(
+        near(alpha[1], fresh.mu[4][0]),
+        "{} vs {}",
+        alpha[1],
+        fresh.mu[4][0]
+    );
+    assert!(near(out.mu[5][0], fresh.mu[5][0]) && near(out.mu[5][1], fresh.mu[5][1]));
+    assert!(near(alpha[2], fresh.mu[5][2]));
+    // The rows hold, and the change was not nothing.
+    for (k, phi, d) in &changed {
+        assert!((dot(phi, &out.x[*k]) - d).abs() < 1e-10, "stage {k}");
+    }
+    assert!(!close(out.u.as_flattened(), lq.u.as_flattened()));
+    // Fewer changes later in the step reuse the responses: nothing charged.
+    assert_eq!(responses.missing(&changes[1..]), Some(0));
+    responses
+        .solve(
+            &mut lq,
+            &chain(),
+            &tol,
+            &changes[1..],
+            || false,
+            &mut out,
+            &mut alpha,
+        )
+        .unwrap();
+    // A row dependent on the kept ones (stage 1's again) is left to a factorization.
+    let dependent = [(
+        1,
+        Change::Added {
+            phi: row(0, [0.0, 2.0, 0.0]),
+            d: 0.02,
+        },
+    )];
+    assert_eq!(
+        responses.solve(
+            &mut lq,
+            &chain(),
+            &tol,
+            &dependent,
+            || true,
+            &mut out,
+            &mut alpha
+        ),
+        Err(LqError::Inconsistent)
+    );
+}
