@@ -156,7 +156,7 @@ fn soft_tilt_rate_matches_clarabel_from_a_state_beyond_the_bound() {
         soft_tilt_rate: true,
         ..Settings::default()
     };
-    let mut solver = Solver::<f64, 30>::new(problem, settings).unwrap();
+    let mut solver = Box::new(Solver::<f64, 30>::new(problem, settings).unwrap());
     let x0 = [
         [0.05, 0.1, 0.2, 0.05, 4f64.to_radians(), 0.0],
         [-0.1, 0.0, 0.0, -0.02, -1f64.to_radians(), 0.0],
@@ -200,7 +200,7 @@ fn an_exhausted_budget_still_gives_a_command_within_the_limits() {
         work_budget: 10,
         ..Settings::default()
     };
-    let mut solver = Solver::<f64, 40>::new(problem, settings).unwrap();
+    let mut solver = Box::new(Solver::<f64, 40>::new(problem, settings).unwrap());
     let mut refs = References::<f64, 40>::default();
     refs.f = [[3.0; 40], [-3.0; 40]];
     refs.a = [[3.0; 40], [-3.0; 40]];
@@ -253,7 +253,7 @@ fn non_finite_input_returns_to_neutral_within_the_limits_and_recovers() {
     // is 0.5 s); with good input again the step is solved.
     let t = tuning();
     let problem = mca::generated::problem("fs", 40).unwrap();
-    let mut solver = Solver::<f64, 40>::new(problem, Settings::default()).unwrap();
+    let mut solver = Box::new(Solver::<f64, 40>::new(problem, Settings::default()).unwrap());
     let chain = mca_runtime::Chain::new(t.dt);
     let mut x = [
         [0.15, 0.04, 0.05, 0.05, 0.02, 0.0],
@@ -284,7 +284,7 @@ fn non_finite_input_returns_to_neutral_within_the_limits_and_recovers() {
     let out = solver.step(&x, &References::default());
     assert_eq!(out.status, StepStatus::Solved);
     // Without a state to start from (a cold solver), zero jerk.
-    let mut cold = Solver::<f64, 40>::new(problem, Settings::default()).unwrap();
+    let mut cold = Box::new(Solver::<f64, 40>::new(problem, Settings::default()).unwrap());
     let out = cold.step(&[[f64::NAN; 6]; 2], &References::default());
     assert_eq!(out.status, StepStatus::NumericalTrouble);
     assert_eq!(out.command, [[0.0; 2]; 2]);
@@ -331,7 +331,7 @@ fn a_state_the_disc_cannot_hold_next_step_is_infeasible_whatever_the_boxes() {
     // asks for more jerk than the acceleration limit lets through, so the clamped command
     // cannot meet the disc, and the status must say so.
     let problem = mca::generated::problem("fs", 40).unwrap();
-    let mut solver = Solver::<f64, 40>::new(problem, Settings::default()).unwrap();
+    let mut solver = Box::new(Solver::<f64, 40>::new(problem, Settings::default()).unwrap());
     let refs = References::<f64, 40>::default();
     let x0 = [
         [0.0, 7.2, 0.0, 0.0, 0.0, 0.0],

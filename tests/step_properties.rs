@@ -106,7 +106,7 @@ fn check(algorithm: Algorithm, soft: bool, x0: [[f64; 6]; 2], win: [[[f64; N]; 3
     let mut settings = simulate::online_settings(&cfg);
     settings.soft_tilt_rate = soft;
     let problem = mca::generated::problem(algorithm.as_str(), N).unwrap();
-    let mut solver = Solver::<f64, N>::new(problem, settings.clone()).unwrap();
+    let mut solver = Box::new(Solver::<f64, N>::new(problem, settings.clone()).unwrap());
     let mut refs = References::<f64, N>::default();
     for ax in 0..2 {
         refs.f[ax] = win[ax][0];
