@@ -116,7 +116,7 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize, co
     /// is computed; false stops with [`LqError::OutOfBudget`]. [`LqError::Inconsistent`] if
     /// the changes' Schur complement is singular to the tolerance `tol.rank` (a row dependent
     /// on the others, or one whose change only x_0 could follow): a new factorization decides
-    /// those.
+    /// those (and a change at a stage past the horizon, or of a slot past P).
     // The negated comparisons refuse NaN.
     #[allow(clippy::too_many_arguments, clippy::neg_cmp_op_on_partial_ord)]
     pub fn solve(
@@ -132,6 +132,12 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize, co
         let m = changes.len();
         if m > C {
             return Err(LqError::TooManyConstraints);
+        }
+        let in_range = |&(k, c): &(usize, Change<T, S>)| {
+            k < N && !matches!(c, Change::Dropped { slot } if slot >= P)
+        };
+        if !changes.iter().all(in_range) {
+            return Err(LqError::Inconsistent);
         }
         // Which response answers each change: kept, or computed into a slot no change uses.
         let mut slot_of = [0usize; C];
