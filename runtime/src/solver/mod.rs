@@ -11,7 +11,8 @@
 //!    a Riccati recursion with stage-wise elimination, [`equality_lq`]), accepted only on the
 //!    complete KKT check ([`kkt`]);
 //! 3. **refinement** of a wrong candidate by primal-dual working-set steps ([`active_set`]),
-//!    a round that only turns the disc's half-planes re-solved on the kept factors;
+//!    a round that only turns the disc's half-planes re-solved on the kept factors, and the
+//!    shifted set first re-solved on the last step's factors where they hold it;
 //! 4. **fallback** (`fallback.rs`): ADMM ([`admm`]) from the best plan so far, its working
 //!    set refined at iterations 1, 2, 4, …, 32 and at its convergence;
 //! 5. a **work budget** ([`budget`]): when it runs out, the best feasible plan found is used,
@@ -418,6 +419,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         // The shifted set, one round: optimal as it is?
         let s = &self.settings;
         let shifted = ws;
+        let steps_before = stats.refine.working_set_steps;
         let first = self.refinement.refine(
             sp,
             &self.chain,
@@ -429,8 +431,14 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             &mut stats.refine,
         );
         if first == Outcome::Optimal {
-            stats.shifted_hit = true;
-            stats.path = Path::Shifted;
+            // Optimal without a working-set step (the round may follow a re-solve on the
+            // last step's factors that missed the check).
+            stats.shifted_hit = stats.refine.working_set_steps == steps_before;
+            stats.path = if stats.shifted_hit {
+                Path::Shifted
+            } else {
+                Path::Refined
+            };
             return Some(self.accept(ws, lin));
         }
         if first == Outcome::Budget {

@@ -11,6 +11,13 @@
 //! ([`PlanSolver::resolve_turned`]: a chord step, the backward pass's vector part only), and
 //! a new step starts from half-planes extrapolated along the circle
 //! ([`DiscLinearization::extrapolated`], in [`super::disc_linearization`]).
+//!
+//! The factors depend on the step only through the working set, the half-planes and the
+//! washout weights (the model, the tracking weights and the limits are the same at every
+//! stage and step; the references enter the vector part alone). So a step whose shifted
+//! working set is the one the last step's two-axis factors hold can take its first plan as
+//! a chord step on those factors too: the washout weights' change enters as a linear term
+//! at the last plan, as a turn does, and the KKT check decides as for any plan.
 
 use super::budget::{combine_cost, factor_stage_cost, resolve_cost, response_cost, Budget};
 use super::dense::ChainModel;
@@ -28,8 +35,8 @@ const AXIS_EQUALITIES: usize = NX;
 const JOINT_EQUALITIES: usize = 8;
 /// States of the two-axis problem.
 const JOINT_X: usize = AXES * NX;
-/// Changed box rows a two-axis solve may make on kept factors ([`Responses`]); more are
-/// refactored.
+/// Changes a two-axis solve may make on kept factors ([`Responses`]: a box row, the disc's
+/// half-plane or its curvature at a stage); more are refactored.
 const UPDATES: usize = 6;
 /// Inputs of the two-axis problem.
 const JOINT_U: usize = AXES * NU;
@@ -99,6 +106,21 @@ impl<T: Real, const N: usize> Plan<T, N> {
         }
     }
 
+    /// `last` one sample on, as a guess in the next step's stages: stage k takes stage
+    /// k + 1's values, the last stage keeps its own.
+    pub fn shift_from(&mut self, last: &Self) {
+        for k in 0..N {
+            let j = (k + 1).min(N - 1);
+            for ax in 0..AXES {
+                self.u[ax][k] = last.u[ax][j];
+                self.x[ax][k] = last.x[ax][j];
+                self.y[ax][k] = last.y[ax][j];
+                self.mu[ax][k] = last.mu[ax][j];
+            }
+            self.nu[k] = last.nu[j];
+        }
+    }
+
     /// The braking point `(s_brk,long, s_brk,lat)` of stage k.
     pub fn braking_point(&self, k: usize) -> [T; AXES] {
         [self.y[0][k][DISC], self.y[1][k][DISC]]
@@ -127,7 +149,8 @@ pub struct FactorCounts {
     pub joint_stages: u32,
     /// Equalities summed over the two-axis stages.
     pub joint_rows: u32,
-    /// Responses of kept two-axis factors to a changed box row ([`response_cost`]).
+    /// Responses of kept two-axis factors to a changed row or curvature
+    /// ([`response_cost`]).
     pub responses: u32,
     /// Two-axis plans solved on kept factors from those responses (no backward pass).
     pub updates: u32,
@@ -172,7 +195,8 @@ impl FactorCounts {
 /// in a few rows (box rows, or the disc's half-plane and curvature at a stage) is solved on
 /// the kept factors instead, from one response per changed row ([`Responses`]), where that
 /// is priced below the backward pass it replaces: a change near the horizon's end, which a
-/// new pass would refactor nearly whole, costs a response.
+/// new pass would refactor nearly whole, costs a response. The two-axis factors outlive
+/// their step for [`Self::resolve_turned`] alone (the next step's washout weights differ).
 #[derive(Clone, Debug)]
 pub struct PlanSolver<T, const N: usize> {
     axes: [EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>; AXES],
@@ -184,11 +208,16 @@ pub struct PlanSolver<T, const N: usize> {
     /// The working set and linearisation the two-axis factors hold, if factored this step.
     joint_factored: Option<(WorkingSet<N>, DiscLinearization<T, N>)>,
     /// Whether the two-axis factors' feed-forward terms are still those of their own pass
-    /// (not of a [`PlanSolver::resolve_turned`]), so that a pass may resume on them.
+    /// (not of a [`PlanSolver::resolve_turned`]) and of this step, so that a pass may resume
+    /// on them.
     joint_resumable: bool,
-    /// Responses of the two-axis factors to changed box rows, and the last plan solved from
-    /// them ([`equality_lq::schur`](super::equality_lq::schur)).
+    /// The washout weights `(2/N·w_s, 2/N·w_θ)` per axis the two-axis factors hold (those of
+    /// the step that factored them).
+    joint_washout: [(T, T); AXES],
+    /// Responses of the two-axis factors to changed rows and curvatures
+    /// ([`equality_lq::schur`](super::equality_lq::schur)).
     responses: Responses<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES, UPDATES>,
+    /// The last plan solved from those responses.
     updated: Solution<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES>,
     chain: ChainModel<T>,
     tol: Tolerances<T>,
@@ -204,6 +233,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             joint: EqualityLq::default(),
             joint_factored: None,
             joint_resumable: false,
+            joint_washout: [(T::ZERO, T::ZERO); AXES],
             responses: Responses::default(),
             updated: Solution::default(),
             chain,
@@ -211,11 +241,12 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         }
     }
 
-    /// Starts a step: its stage costs are new, so nothing factored before is reused.
+    /// Starts a step: its washout weights are new, so no factorization resumes on factors of
+    /// an earlier step; the two-axis factors stay for [`Self::resolve_turned`].
     pub fn start_step(&mut self) {
         self.axis_factored = [None; AXES];
         self.axis_unconstrained = [false; AXES];
-        self.joint_factored = None;
+        self.joint_resumable = false;
     }
 
     /// Axis `ax`'s one-axis workspace for the step's unconstrained problem (the
@@ -411,12 +442,13 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         }
         self.joint_factored = Some((*ws, *lin));
         self.joint_resumable = true;
+        self.joint_washout = sp.washout;
         self.read_joint(sp, ws, plan)
     }
 
     /// The plan of `ws` on the two-axis factors of another working set, where the two differ
-    /// in a few hard box rows only (the same disc stages, half-planes and soft rows; no row
-    /// moved from one bound to the other) and responding to them ([`Responses`]) is priced
+    /// in a few hard box rows, disc stages or half-planes (the same soft rows; no row moved
+    /// from one bound to the other) and responding to them ([`Responses`]) is priced
     /// below refactoring the `stages` stages a new pass would run: `Ok(true)` if solved so,
     /// `Ok(false)` if a factorization must decide (also where the changes' Schur complement
     /// is singular). Each response is charged to `budget` ([`response_cost`]) as it starts.
@@ -598,12 +630,14 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
     }
 
     /// The plan of `ws` with the disc's half-planes turned to `lin`, on the two-axis factors
-    /// of the half-planes `n_k`, `κ_k` they hold ([`Self::can_resolve`]): a chord step on the
-    /// circle. What the turn changes enters at the last plan `from` (its braking points σ_k
+    /// of the half-planes `n_k`, `κ_k` they hold ([`Self::can_resolve`]): a chord step on
+    /// the circle. What the turn changes enters at the last plan `from` (its braking points σ_k
     /// and multipliers ν_k) as targets `n_k·σ = R − (n'_k − n_k)·σ_k` and linear terms
     /// `ν_k (n'_k − n_k) + κ'_k t'_k (t'_k·σ_k) − κ_k t_k (t_k·σ_k)` on σ, so that a plan
     /// equal to `from` is the solution on `lin` exactly; repeated with turns, the steps
     /// converge to the circle's solution at a rate of the turn since the factors' half-planes.
+    /// Factors of an earlier step hold its washout weights; the change enters the same way,
+    /// `(w'_s − w_s) s_k` and `(w'_θ − w_θ) θ_k` on s and θ at `from`'s states.
     /// The whole pass is charged to `budget` first ([`resolve_cost`]).
     #[allow(clippy::too_many_arguments)]
     pub fn resolve_turned(
@@ -626,11 +660,18 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         let radius = sp.p.rows[DISC].bound;
         let tangent = |n: [T; AXES]| [-n[1], n[0]];
         let dot2 = |a: [T; AXES], b: [T; AXES]| a[0] * b[0] + a[1] * b[1];
+        let (held_w, w) = (self.joint_washout, sp.washout);
+        let washout_change: [(T, T); AXES] =
+            core::array::from_fn(|ax| (w[ax].0 - held_w[ax].0, w[ax].1 - held_w[ax].1));
         self.joint.resolve(
             &self.chain,
             |k, l| {
                 for ax in 0..AXES {
                     sp.add_stage_linear(ax, k, ws.side[ax][k][OMEGA], NX * ax, l);
+                    // The washout terms of the stage cost weigh s and θ (states 0 and 3).
+                    let (dw_s, dw_t) = washout_change[ax];
+                    l[NX * ax] += dw_s * from.x[ax][k][0];
+                    l[NX * ax + 3] += dw_t * from.x[ax][k][3];
                 }
                 if ws.disc[k] {
                     let (n, n1) = (held.normal[k], lin.normal[k]);

@@ -43,7 +43,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             if resolve {
                 used += 1;
                 let solved = if chord {
-                    self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts)
+                    self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts, false)
                 } else {
                     self.solve_into_free(sp, chain, ws, lin, tol, budget, counts)
                 };

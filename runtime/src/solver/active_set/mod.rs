@@ -9,8 +9,10 @@
 //! next solve keeps the factors there: `DEFER_TURN`). A step that asks
 //! for an infeasible set is retried from the last set that solved, one change at a time; so
 //! is a set seen before (a cycle). A round that only turns the half-planes is re-solved on
-//! the kept factors while that converges (`CHORDS`, `CHORD_GAIN`). Every round is charged
-//! to the step's [`Budget`].
+//! the kept factors while that converges (`CHORDS`, `CHORD_GAIN`). A step whose candidate is
+//! the working set the last step's two-axis factors hold first re-solves it on them, from the
+//! last plan one sample on (not counted as a round; a solve follows if its plan misses the
+//! check). Every round is charged to the step's [`Budget`].
 
 mod dual;
 mod progress;
@@ -51,8 +53,9 @@ pub struct RefineCounts {
     pub working_set_steps: u32,
     /// Solves that failed (an infeasible or degenerate working set).
     pub failed_solves: u32,
-    /// Plans re-solved on kept two-axis factors after a turn of the disc's half-planes alone
-    /// (no backward pass: [`PlanSolver::resolve_turned`]); not counted in `solves`.
+    /// Plans re-solved on kept two-axis factors (no backward pass:
+    /// [`PlanSolver::resolve_turned`]), after a turn of the disc's half-planes alone or on the
+    /// last step's factors as the step's first plan; not counted in `solves`.
     pub resolves: u32,
     /// The backward-pass stages of all solves, and the equalities they held.
     pub factored: FactorCounts,
@@ -137,6 +140,9 @@ pub struct Refinement<T, const N: usize> {
     logged: usize,
     /// The plan whose turn alone the next round re-solves on kept factors, if so decided.
     chord_from: Option<usize>,
+    /// Whether the current plan is the last step's: the step's first round may re-solve on
+    /// the last step's two-axis factors from it, one sample on.
+    from_last_step: bool,
     /// Whether the current plan was solved in this step (from its state).
     fresh: bool,
     /// Backward-pass stages of the solve the next logged round records.
@@ -156,6 +162,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             log: [Round::default(); LOG],
             logged: 0,
             chord_from: None,
+            from_last_step: false,
             fresh: false,
             solve_stages: 0,
         }
@@ -200,6 +207,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         self.best = None;
         self.logged = 0;
         self.chord_from = None;
+        self.from_last_step = true;
         self.fresh = false;
     }
 
@@ -429,7 +437,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
 
     /// Re-solves `ws` turned to `lin` on the kept two-axis factors from the current plan
     /// (charged to the budget) into a free buffer and checks it; a full solve where the kept
-    /// factors fail it.
+    /// factors fail it. With `last_step`, the current plan is the last step's and the factors
+    /// too: the plan is first shifted by a sample into a free buffer, which becomes current.
     #[allow(clippy::too_many_arguments)]
     fn resolve_into_free(
         &mut self,
@@ -440,14 +449,27 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         tol: &KktTolerances<T>,
         budget: &mut Budget,
         counts: &mut RefineCounts,
+        last_step: bool,
     ) -> Result<(usize, Kkt<T>), Outcome> {
         if !budget.take(plan_tail_cost(N, true)) {
             return Err(Outcome::Budget);
         }
+        let last = self.current;
+        if last_step {
+            let shifted = self.free();
+            let (from, to) = two_plans(&mut self.plans, last, shifted);
+            to.shift_from(from);
+            self.current = shifted;
+        }
         let slot = self.free();
         // `free` never returns the current buffer: the last plan is read beside the new one.
         let (from, plan) = two_plans(&mut self.plans, self.current, slot);
-        match self.solver.resolve_turned(sp, ws, lin, from, plan, budget) {
+        let resolved = self.solver.resolve_turned(sp, ws, lin, from, plan, budget);
+        if resolved.is_err() {
+            // The current plan stays the one the step started from.
+            self.current = last;
+        }
+        match resolved {
             Ok(()) => {}
             Err(LqError::OutOfBudget) => return Err(Outcome::Budget),
             Err(_) => return self.solve_into_free(sp, chain, ws, lin, tol, budget, counts),
@@ -475,18 +497,27 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         self.history = [0; HISTORY];
         let mut used = 0;
         // Whether this round re-solves a turn on kept factors (as the last round of a previous
-        // call may have decided).
-        let mut chords = Chords::start(
-            self.chord_from.take() == Some(self.current) && self.solver.can_resolve(ws, lin),
-        );
+        // call may have decided, or on the last step's factors: the step's first round).
+        let last_step = core::mem::take(&mut self.from_last_step);
+        let chord = self.chord_from.take() == Some(self.current);
+        let can_resolve = self.solver.can_resolve(ws, lin);
+        let mut across_steps = last_step && can_resolve;
+        let mut chords = if across_steps {
+            Chords::last_step()
+        } else {
+            Chords::start(chord && can_resolve)
+        };
         // Where the dual steps take over, whether their first set must be solved first.
         let mut dual_from = None;
         let mut progress = Progress::start();
         while used < rounds {
-            used += 1;
+            // A round on the last step's factors is not one of the `rounds`: a guess at the
+            // step's first plan, cheaper than the solve it may spare.
+            let shift = core::mem::take(&mut across_steps);
+            used += !shift as u32;
             let before_solve = budget.spent().0;
             let solved = if chords.on {
-                self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts)
+                self.resolve_into_free(sp, chain, ws, lin, tol, budget, counts, shift)
             } else {
                 chords.in_a_row = 0;
                 self.solve_into_free(sp, chain, ws, lin, tol, budget, counts)
@@ -543,7 +574,8 @@ impl<T: Real, const N: usize> Refinement<T, N> {
                 self.record_step(&before, ws);
             }
             let cycled = changes.any() && self.history.contains(&ws.fingerprint());
-            if (!changes.any() && !turned) || cycled {
+            // A plan on the last step's factors that changes nothing is solved anew.
+            if (!changes.any() && !turned && !shift) || cycled {
                 // A stall or a cycle: dual steps from the current plan's set.
                 (*ws, *lin) = (before, lin_before);
                 dual_from = Some(false);
@@ -601,6 +633,16 @@ impl<T: Real> Chords<T> {
         Self {
             on,
             in_a_row: on as u32,
+            last_residual: T::of(1e30),
+        }
+    }
+
+    /// A first round on the last step's factors, and no chord after it: their half-planes
+    /// and weights are a step old, so a turn after it converges faster on new factors.
+    fn last_step() -> Self {
+        Self {
+            on: true,
+            in_a_row: CHORDS,
             last_residual: T::of(1e30),
         }
     }

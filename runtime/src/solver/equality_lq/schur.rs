@@ -13,11 +13,11 @@
 //! ```
 //!
 //! with λ the added row's multiplier (`L = f + λ(φx − d)`); a curvature taken away is one
-//! with κ < 0 (the disc's, where its stage is freed or its half-plane turned). A response costs the backward
-//! pass's vector part and a forward pass, against a backward pass from the highest changed
-//! stage down for a new factorization: the change near the horizon's end that the refinement
-//! often makes is the dearest to refactor and no dearer to respond to. Responses are kept
-//! for the step's later solves on the same factors.
+//! with κ < 0 (the disc's, where its stage is freed or its half-plane turned). A response
+//! costs the backward pass's vector part and a forward pass, against a backward pass from
+//! the highest changed stage down for a new factorization: the change near the horizon's
+//! end that the refinement often makes is the dearest to refactor and no dearer to respond
+//! to. Responses are kept for the step's later solves on the same factors.
 
 use super::{EqualityLq, LqError, Solution, Tolerances};
 use crate::real::Real;
@@ -110,13 +110,14 @@ impl<T: Real, const N: usize, const S: usize, const M: usize, const P: usize, co
         })
     }
 
-    /// The solution on the factors of `lq` (which must still hold their own solution, z₀)
-    /// with `changes` made, into `out`, and each change's unknown into `alpha` (an added row's
-    /// multiplier, a dropped row's target shift, a curvature's β). `charge()` is called before each response
-    /// is computed; false stops with [`LqError::OutOfBudget`]. [`LqError::Inconsistent`] if
-    /// the changes' Schur complement is singular to the tolerance `tol.rank` (a row dependent
-    /// on the others, or one whose change only x_0 could follow): a new factorization decides
-    /// those (and a change at a stage past the horizon, or of a slot past P).
+    /// The solution on the factors of `lq` (which must still hold their own solution, z₀) with
+    /// `changes` made, into `out`, and each change's unknown into `alpha` (an added row's
+    /// multiplier, a dropped row's target shift, a curvature's β). `charge()` is called before
+    /// each response is computed; false stops with [`LqError::OutOfBudget`].
+    /// [`LqError::Inconsistent`] if the changes' Schur complement is singular to the tolerance
+    /// `tol.rank` (a row dependent on the others, or one whose change only x_0 could follow): a
+    /// new factorization decides those (and a change at a stage past the horizon, or of a slot
+    /// past P).
     // The negated comparisons refuse NaN.
     #[allow(clippy::too_many_arguments, clippy::neg_cmp_op_on_partial_ord)]
     pub fn solve(
