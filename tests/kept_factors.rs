@@ -1,10 +1,11 @@
-//! Plans solved on kept two-axis factors (`PlanSolver::resolve_turned`, a chord step) against
-//! new factorizations of the same working set: factors of the last step, which hold its
-//! washout weights and half-planes, give the new step's exact plan when started at it, and
-//! move most of the way to it from the last step's plan shifted by a sample.
+//! Plans solved on kept factors (`PlanSolver::resolve_turned`, a chord step) against new
+//! factorizations of the same working set, with the disc (two-axis factors) and without it
+//! (one-axis factors): factors of the last step, which hold its washout weights (and
+//! half-planes), give the new step's exact plan when started at it, and move most of the way
+//! to it from the last step's plan shifted by a sample.
 
 use mca_codegen::{Algorithm, Formulation, Tuning};
-use mca_runtime::problem::{Problem, AXES, NU, NX};
+use mca_runtime::problem::{Problem, Row, AXES, NU, NX};
 use mca_runtime::solver::budget::Budget;
 use mca_runtime::solver::dense::ChainModel;
 use mca_runtime::solver::disc_linearization::DiscLinearization;
@@ -65,8 +66,10 @@ fn distance(a: &Plan<f64, N>, b: &Plan<f64, N>) -> f64 {
     diff / scale
 }
 
-#[test]
-fn factors_of_the_last_step_resolve_the_new_steps_plan() {
+/// The last step's factors of `ws` against a new factorization: started at the new plan they
+/// return it; from the last plan shifted they move most of the way to it; without the
+/// washout weights' term they go elsewhere.
+fn factors_of_the_last_step_resolve_the_new_steps_plan(ws: WorkingSet<N>) {
     let p = problem();
     let chain = ChainModel {
         a: p.chain_a,
@@ -74,10 +77,8 @@ fn factors_of_the_last_step_resolve_the_new_steps_plan() {
     };
     let tracking = TrackingTerms::of(&p);
     let refs = references();
-    // The disc held at every stage; the platform moved between the steps, so the washout
-    // weights of s and θ differ (by 11 % and 2 % on the longitudinal axis).
-    let mut ws = WorkingSet::<N>::empty();
-    ws.disc = [true; N];
+    // The platform moved between the steps, so the washout weights of s and θ differ (by
+    // 11 % and 2 % on the longitudinal axis).
     let x_last = [
         [0.30, 0.05, 0.0, 0.05, 0.0, 0.0],
         [0.20, -0.05, 0.0, 0.03, 0.0, 0.0],
@@ -153,4 +154,21 @@ fn factors_of_the_last_step_resolve_the_new_steps_plan() {
     let off = distance(&held, &exact);
     eprintln!("at optimum {at_optimum:e}, {before:e} → {after:e}, held weights {off:e}");
     assert!(off > 100.0 * at_optimum.max(1e-12), "{off:e}");
+}
+
+#[test]
+fn two_axis_factors_of_the_last_step_resolve_the_new_steps_plan() {
+    // The disc held at every stage (its half-planes turned by 0.02 rad since the factors).
+    let mut ws = WorkingSet::<N>::empty();
+    ws.disc = [true; N];
+    factors_of_the_last_step_resolve_the_new_steps_plan(ws);
+}
+
+#[test]
+fn one_axis_factors_of_the_last_step_resolve_the_new_steps_plan() {
+    // The disc free: each axis on its own factors; the longitudinal displacement held at its
+    // upper limit at one stage.
+    let mut ws = WorkingSet::<N>::empty();
+    ws.side[0][12][Row::S as usize] = 1;
+    factors_of_the_last_step_resolve_the_new_steps_plan(ws);
 }

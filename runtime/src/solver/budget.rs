@@ -54,9 +54,11 @@ pub const fn combine_cost(n: usize, changes: usize) -> Cost {
     Cost(2 * (n * changes) as u32)
 }
 
-/// The backward pass's vector part alone over `n` stages of one axis without equalities (the
-/// certificate's bound, [`super::certificate`]): 6/16 of a unit per stage, priced from the
-/// two-axis pass's 14/16 for half the state and no eliminations, not fitted.
+/// The backward pass's vector part alone over `n` stages of one axis (the certificate's
+/// bound, [`super::certificate`], without equalities; the chord across steps of
+/// [`super::plan::PlanSolver::resolve_turned`] without the disc, with the held rows' targets):
+/// 6/16 of a unit per stage, priced from the two-axis pass's 14/16 for half the state, not
+/// fitted.
 pub const fn axis_resolve_cost(n: usize) -> Cost {
     Cost(6 * n as u32)
 }

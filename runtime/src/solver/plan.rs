@@ -17,9 +17,12 @@
 //! stage and step; the references enter the vector part alone). So a step whose shifted
 //! working set is the one the last step's two-axis factors hold can take its first plan as
 //! a chord step on those factors too: the washout weights' change enters as a linear term
-//! at the last plan, as a turn does, and the KKT check decides as for any plan.
+//! at the last plan, as a turn does, and the KKT check decides as for any plan. The same
+//! holds for the one-axis factors of a step without the disc.
 
-use super::budget::{combine_cost, factor_stage_cost, resolve_cost, response_cost, Budget};
+use super::budget::{
+    axis_resolve_cost, combine_cost, factor_stage_cost, resolve_cost, response_cost, Budget,
+};
 use super::dense::ChainModel;
 use super::disc_linearization::DiscLinearization;
 use super::equality_lq::schur::{Change, Responses};
@@ -40,6 +43,14 @@ const JOINT_X: usize = AXES * NX;
 const UPDATES: usize = 6;
 /// Inputs of the two-axis problem.
 const JOINT_U: usize = AXES * NU;
+
+/// What one axis's factors hold, kept across steps for [`PlanSolver::resolve_turned`]: the
+/// rows' sides and the washout weights `(2/N·w_s, 2/N·w_θ)` of the pass that built them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct AxisFactors<T, const N: usize> {
+    side: [[i8; ROWS]; N],
+    washout: (T, T),
+}
 
 /// A plan: inputs, states x_{k+1}, rows and multipliers, per axis and stage.
 #[derive(Clone, Copy, Debug)]
@@ -202,10 +213,14 @@ pub struct PlanSolver<T, const N: usize> {
     axes: [EqualityLq<T, N, NX, NU, AXIS_EQUALITIES>; AXES],
     /// The rows' sides each axis's factors hold, if factored this step.
     axis_factored: [Option<[[i8; ROWS]; N]>; AXES],
+    /// What each axis's factors hold, whatever step factored them (none while a pass or
+    /// the certificate's unconstrained problem has them).
+    axis_held: [Option<AxisFactors<T, N>>; AXES],
     /// Whether each axis's factors are this step's unconstrained problem (the certificate's).
     axis_unconstrained: [bool; AXES],
     joint: EqualityLq<T, N, JOINT_X, JOINT_U, JOINT_EQUALITIES>,
-    /// The working set and linearisation the two-axis factors hold, if factored this step.
+    /// The working set and linearisation the two-axis factors hold, whatever step factored
+    /// them (`joint_resumable` says whether it was this one).
     joint_factored: Option<(WorkingSet<N>, DiscLinearization<T, N>)>,
     /// Whether the two-axis factors' feed-forward terms are still those of their own pass
     /// (not of a [`PlanSolver::resolve_turned`]) and of this step, so that a pass may resume
@@ -229,6 +244,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         Self {
             axes: [EqualityLq::default(), EqualityLq::default()],
             axis_factored: [None; AXES],
+            axis_held: [None; AXES],
             axis_unconstrained: [false; AXES],
             joint: EqualityLq::default(),
             joint_factored: None,
@@ -242,7 +258,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
     }
 
     /// Starts a step: its washout weights are new, so no factorization resumes on factors of
-    /// an earlier step; the two-axis factors stay for [`Self::resolve_turned`].
+    /// an earlier step; the factors stay for [`Self::resolve_turned`].
     pub fn start_step(&mut self) {
         self.axis_factored = [None; AXES];
         self.axis_unconstrained = [false; AXES];
@@ -263,6 +279,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         &mut bool,
     ) {
         self.axis_factored[ax] = None;
+        self.axis_held[ax] = None;
         (
             &mut self.axes[ax],
             &self.chain,
@@ -343,6 +360,7 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             // Until this pass and its forward sweep succeed, the factors hold a mix of two
             // working sets.
             self.axis_factored[ax] = None;
+            self.axis_held[ax] = None;
             self.axis_unconstrained[ax] = false;
             lq.factor_from(
                 stages - 1,
@@ -355,8 +373,25 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             )?;
             lq.solve(&self.chain, &sp.x0[ax], &self.tol)?;
             self.axis_factored[ax] = Some(*side);
+            self.axis_held[ax] = Some(AxisFactors {
+                side: *side,
+                washout: sp.washout[ax],
+            });
         }
         // Else the factors and the forward sweep are this working set's already.
+        self.read_axis(sp, side, ax, plan);
+        Ok(())
+    }
+
+    /// Axis `ax`'s last forward pass, with the rows' sides `side`, read into `plan`.
+    fn read_axis(
+        &self,
+        sp: &StageProblem<'_, '_, T, N>,
+        side: &[[i8; ROWS]; N],
+        ax: usize,
+        plan: &mut Plan<T, N>,
+    ) {
+        let lq = &self.axes[ax];
         for k in 0..N {
             plan.u[ax][k] = lq.u[k];
             plan.x[ax][k] = lq.x[k];
@@ -371,7 +406,6 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
                 };
             }
         }
-        Ok(())
     }
 
     fn solve_joint(
@@ -615,11 +649,20 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         Ok(true)
     }
 
-    /// Whether [`Self::resolve_turned`] can turn the two-axis factors to `lin`: they hold
-    /// working set `ws`, and each held stage's curvature weight is within
+    /// Whether [`Self::resolve_turned`] can solve `ws` on kept factors. With the disc: the
+    /// two-axis factors hold `ws`, and each held stage's curvature weight is within
     /// `RESOLVE_KAPPA` of `lin`'s (the chord steps converge at the rate of the change
     /// of the Hessian, which a new curvature weight, as on a newly held stage, makes slow).
+    /// Without it: each axis's factors hold its rows' sides (a chord across steps only,
+    /// there being no half-plane to turn).
     pub fn can_resolve(&self, ws: &WorkingSet<N>, lin: &DiscLinearization<T, N>) -> bool {
+        if !ws.holds_disc() {
+            return (0..AXES).all(|ax| {
+                self.axis_held[ax]
+                    .as_ref()
+                    .is_some_and(|h| h.side == ws.side[ax])
+            });
+        }
         let Some((done, held)) = &self.joint_factored else {
             return false;
         };
@@ -637,8 +680,10 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
     /// equal to `from` is the solution on `lin` exactly; repeated with turns, the steps
     /// converge to the circle's solution at a rate of the turn since the factors' half-planes.
     /// Factors of an earlier step hold its washout weights; the change enters the same way,
-    /// `(w'_s − w_s) s_k` and `(w'_θ − w_θ) θ_k` on s and θ at `from`'s states.
-    /// The whole pass is charged to `budget` first ([`resolve_cost`]).
+    /// `(w'_s − w_s) s_k` and `(w'_θ − w_θ) θ_k` on s and θ at `from`'s states
+    /// ([`StageProblem::add_washout_change`]). Without the disc, each axis's factors take
+    /// that term alone ([`Self::can_resolve`]). The whole pass is charged to `budget` first
+    /// ([`resolve_cost`]; per axis, [`axis_resolve_cost`]).
     #[allow(clippy::too_many_arguments)]
     pub fn resolve_turned(
         &mut self,
@@ -649,6 +694,9 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         plan: &mut Plan<T, N>,
         budget: &mut Budget,
     ) -> Result<(), LqError> {
+        if !ws.holds_disc() {
+            return self.resolve_axes(sp, ws, from, plan, budget);
+        }
         let Some((_, held)) = self.joint_factored.filter(|(done, _)| done == ws) else {
             return Err(LqError::Inconsistent);
         };
@@ -660,18 +708,13 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
         let radius = sp.p.rows[DISC].bound;
         let tangent = |n: [T; AXES]| [-n[1], n[0]];
         let dot2 = |a: [T; AXES], b: [T; AXES]| a[0] * b[0] + a[1] * b[1];
-        let (held_w, w) = (self.joint_washout, sp.washout);
-        let washout_change: [(T, T); AXES] =
-            core::array::from_fn(|ax| (w[ax].0 - held_w[ax].0, w[ax].1 - held_w[ax].1));
+        let held_w = self.joint_washout;
         self.joint.resolve(
             &self.chain,
             |k, l| {
-                for ax in 0..AXES {
+                for (ax, &held) in held_w.iter().enumerate() {
                     sp.add_stage_linear(ax, k, ws.side[ax][k][OMEGA], NX * ax, l);
-                    // The washout terms of the stage cost weigh s and θ (states 0 and 3).
-                    let (dw_s, dw_t) = washout_change[ax];
-                    l[NX * ax] += dw_s * from.x[ax][k][0];
-                    l[NX * ax + 3] += dw_t * from.x[ax][k][3];
+                    sp.add_washout_change(ax, held, NX * ax, &from.x[ax][k], l);
                 }
                 if ws.disc[k] {
                     let (n, n1) = (held.normal[k], lin.normal[k]);
@@ -703,6 +746,46 @@ impl<T: Real, const N: usize> PlanSolver<T, N> {
             },
         )?;
         self.read_joint(sp, ws, plan)
+    }
+
+    /// [`Self::resolve_turned`] without the disc: each axis on its kept factors, with the
+    /// washout weights' change at `from`'s states.
+    fn resolve_axes(
+        &mut self,
+        sp: &StageProblem<'_, '_, T, N>,
+        ws: &WorkingSet<N>,
+        from: &Plan<T, N>,
+        plan: &mut Plan<T, N>,
+        budget: &mut Budget,
+    ) -> Result<(), LqError> {
+        for ax in 0..AXES {
+            let Some(held) = self.axis_held[ax].filter(|h| h.side == ws.side[ax]) else {
+                return Err(LqError::Inconsistent);
+            };
+            if !budget.take(axis_resolve_cost(N)) {
+                return Err(LqError::OutOfBudget);
+            }
+            // The feed-forward terms become this chord's: no pass resumes on them.
+            self.axis_factored[ax] = None;
+            let side = &ws.side[ax];
+            let lq = &mut self.axes[ax];
+            lq.resolve(
+                &self.chain,
+                |k, l| {
+                    sp.add_stage_linear(ax, k, side[k][OMEGA], 0, l);
+                    sp.add_washout_change(ax, held.washout, 0, &from.x[ax][k], l);
+                },
+                |k, d| {
+                    for (j, (_, target)) in held_box_rows(sp, &side[k]).enumerate() {
+                        d[j] = target;
+                    }
+                },
+            )?;
+            lq.solve(&self.chain, &sp.x0[ax], &self.tol)?;
+            self.read_axis(sp, side, ax, plan);
+        }
+        plan.nu = [T::ZERO; N];
+        Ok(())
     }
 
     /// The forward pass of the two-axis factors, read into `plan`.

@@ -211,6 +211,23 @@ impl<T: Real, const N: usize> StageProblem<'_, '_, T, N> {
         self.add_stage_linear(ax, k, soft_side, o, l);
     }
 
+    /// Adds to `l` (axis `ax` at state offset `o`) the gradient at the state `x` of the
+    /// change from the washout weights `held` to this step's: `(w_s − w_s,held) s` and
+    /// `(w_θ − w_θ,held) θ`, the term that lets factors built with `held` solve this step's
+    /// problem by chord steps (exactly, where `x` is the solution).
+    pub fn add_washout_change<const S: usize>(
+        &self,
+        ax: usize,
+        held: (T, T),
+        o: usize,
+        x: &[T; NX],
+        l: &mut [T; S],
+    ) {
+        let (w_s, w_t) = self.washout[ax];
+        l[o] += (w_s - held.0) * x[0];
+        l[o + 3] += (w_t - held.1) * x[3];
+    }
+
     /// Adds the linear part alone of [`Self::add_stage_cost`] to `l`.
     pub fn add_stage_linear<const S: usize>(
         &self,

@@ -10,10 +10,13 @@
 //! for an infeasible set is retried from the last set that solved, one change at a time; so
 //! is a set seen before (a cycle). A round that only turns the half-planes is re-solved on
 //! the kept factors while that converges (`CHORDS`, `CHORD_GAIN`). A step whose candidate is
-//! the working set the last step's two-axis factors hold first re-solves it on them, from the
-//! last plan one sample on (not counted as a round; a solve follows if its plan misses the
-//! check). Every round is charged to the step's [`Budget`].
+//! the working set the last step's factors hold first re-solves it on them, from the last
+//! plan one sample on (not counted as a round; a solve follows if its plan misses the
+//! check). On one-axis factors a miss costs a plan's tail besides the chord, so after a miss
+//! that chord waits a number of steps that doubles with each miss in a row ([`AcrossSteps`]).
+//! Every round is charged to the step's [`Budget`].
 
+mod across_steps;
 mod dual;
 mod progress;
 
@@ -29,6 +32,7 @@ use super::stage_problem::StageProblem;
 use super::working_set::WorkingSet;
 use crate::problem::{AXES, ROWS};
 use crate::real::Real;
+use across_steps::AcrossSteps;
 use progress::Progress;
 
 /// How a refinement ended.
@@ -53,9 +57,9 @@ pub struct RefineCounts {
     pub working_set_steps: u32,
     /// Solves that failed (an infeasible or degenerate working set).
     pub failed_solves: u32,
-    /// Plans re-solved on kept two-axis factors (no backward pass:
-    /// [`PlanSolver::resolve_turned`]), after a turn of the disc's half-planes alone or on the
-    /// last step's factors as the step's first plan; not counted in `solves`.
+    /// Plans re-solved on kept factors (no backward pass: [`PlanSolver::resolve_turned`]),
+    /// on two-axis factors after a turn of the disc's half-planes alone, or on the last
+    /// step's factors as the step's first plan; not counted in `solves`.
     pub resolves: u32,
     /// The backward-pass stages of all solves, and the equalities they held.
     pub factored: FactorCounts,
@@ -141,8 +145,11 @@ pub struct Refinement<T, const N: usize> {
     /// The plan whose turn alone the next round re-solves on kept factors, if so decided.
     chord_from: Option<usize>,
     /// Whether the current plan is the last step's: the step's first round may re-solve on
-    /// the last step's two-axis factors from it, one sample on.
+    /// the last step's factors from it, one sample on.
     from_last_step: bool,
+    /// When the first plan of a step without the disc may be re-solved on the last step's
+    /// one-axis factors.
+    across_steps: AcrossSteps,
     /// Whether the current plan was solved in this step (from its state).
     fresh: bool,
     /// Backward-pass stages of the solve the next logged round records.
@@ -163,6 +170,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             logged: 0,
             chord_from: None,
             from_last_step: false,
+            across_steps: AcrossSteps::default(),
             fresh: false,
             solve_stages: 0,
         }
@@ -208,6 +216,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         self.logged = 0;
         self.chord_from = None;
         self.from_last_step = true;
+        self.across_steps.start_step();
         self.fresh = false;
     }
 
@@ -451,7 +460,7 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         counts: &mut RefineCounts,
         last_step: bool,
     ) -> Result<(usize, Kkt<T>), Outcome> {
-        if !budget.take(plan_tail_cost(N, true)) {
+        if !budget.take(plan_tail_cost(N, ws.holds_disc())) {
             return Err(Outcome::Budget);
         }
         let last = self.current;
@@ -501,7 +510,10 @@ impl<T: Real, const N: usize> Refinement<T, N> {
         let last_step = core::mem::take(&mut self.from_last_step);
         let chord = self.chord_from.take() == Some(self.current);
         let can_resolve = self.solver.can_resolve(ws, lin);
-        let mut across_steps = last_step && can_resolve;
+        // On one-axis factors only while the back-off allows: a two-axis miss costs little,
+        // its factorization follows as it would have.
+        let axes_chord = last_step && !ws.holds_disc();
+        let mut across_steps = last_step && can_resolve && (!axes_chord || self.across_steps.due());
         let mut chords = if across_steps {
             Chords::last_step()
         } else {
@@ -538,6 +550,9 @@ impl<T: Real, const N: usize> Refinement<T, N> {
             self.current = slot;
             self.kkt = kkt;
             let logged = self.record(ws, false, false);
+            if shift && axes_chord {
+                self.across_steps.record(self.kkt.holds(tol));
+            }
             if self.kkt.holds(tol) {
                 return Outcome::Optimal;
             }
@@ -641,9 +656,8 @@ impl<T: Real> Chords<T> {
     /// and weights are a step old, so a turn after it converges faster on new factors.
     fn last_step() -> Self {
         Self {
-            on: true,
             in_a_row: CHORDS,
-            last_residual: T::of(1e30),
+            ..Self::start(true)
         }
     }
 
