@@ -42,7 +42,7 @@ pub mod shifted_plan;
 pub mod stage_problem;
 pub mod working_set;
 
-use crate::problem::{Problem, ProblemError, AXES, NU, NX};
+use crate::problem::{Problem, ProblemError, AXES, NU, NX, ROWS};
 use crate::real::Real;
 use crate::status::StepStatus;
 use crate::table::Table;
@@ -186,6 +186,12 @@ pub struct Solver<'a, T, const N: usize> {
     /// Two buffers for `before`: a step writes the one `before` does not name, so that the
     /// step's starting set is copied once, and only where the step before was accepted.
     prior: [([bool; N], DiscLinearization<T, N>); 2],
+    /// The rows the working set accepted one step before `ws` held at the last stage alone
+    /// ([`WorkingSet::held_at_end_alone`]; none if that step did not come right before).
+    held_at_end_before: [[bool; ROWS]; AXES],
+    /// The rows both `ws` and the set before it hold at the last stage alone, `ws` without
+    /// the disc: held there alone by the shifted candidate ([`WorkingSet::shifted_keeping`]).
+    terminal: [[bool; ROWS]; AXES],
     /// Whether this step accepted an optimal working set.
     accepted: bool,
     /// Whether this step left an unfinished refinement's working set in `ws`.
@@ -225,6 +231,8 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             lin: DiscLinearization::default(),
             before: None,
             prior: [([false; N], DiscLinearization::default()); 2],
+            held_at_end_before: [[false; ROWS]; AXES],
+            terminal: [[false; ROWS]; AXES],
             accepted: false,
             kept_unfinished: false,
             planned: false,
@@ -341,6 +349,20 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
         if consecutive {
             self.prior[slot] = (self.ws.disc, self.lin);
         }
+        let held_at_end = if consecutive {
+            self.ws.held_at_end_alone()
+        } else {
+            [[false; ROWS]; AXES]
+        };
+        // Without the disc only: with it, a row wrongly freed at the horizon's end can cost
+        // many rounds (the two-axis factors answer the duplicate's drop by a response).
+        let axes_apart = !self.ws.holds_disc();
+        self.terminal = core::array::from_fn(|ax| {
+            core::array::from_fn(|r| {
+                axes_apart && held_at_end[ax][r] && self.held_at_end_before[ax][r]
+            })
+        });
+        self.held_at_end_before = held_at_end;
         let mut solved = None;
         if self.settings.mode == Mode::Hybrid {
             solved = self.candidates(&sp, &mut budget, &mut stats);
@@ -495,7 +517,7 @@ impl<'a, T: Real, const N: usize> Solver<'a, T, N> {
             }
             None => self.lin.shifted(),
         };
-        (self.ws.shifted(), lin)
+        (self.ws.shifted_keeping(&self.terminal), lin)
     }
 
     /// The table's candidate, where the settings ask for it and it differs from the shifted

@@ -40,7 +40,25 @@ impl<const N: usize> WorkingSet<N> {
     /// where the row alternated (held, free, held or free, held, free: the pattern a limit
     /// held every other stage shows, as an f32 solve holds the tilt rate along a saturated
     /// arc), else the last stage's own (the plan's tail is held, as the shifted plan is).
+    /// [`Self::shifted_keeping`] keeps chosen rows held at the last stage alone.
     pub fn shifted(&self) -> Self {
+        self.shifted_keeping(&[[false; ROWS]; AXES])
+    }
+
+    /// Per axis and row: held at the last stage alone (free at the two before it).
+    pub fn held_at_end_alone(&self) -> [[bool; ROWS]; AXES] {
+        core::array::from_fn(|ax| {
+            core::array::from_fn(|r| {
+                let s = &self.side[ax];
+                N >= 3 && s[N - 1][r] != 0 && s[N - 2][r] == 0 && s[N - 3][r] == 0
+            })
+        })
+    }
+
+    /// [`Self::shifted`], but a row marked in `terminal` that this set holds at the last stage
+    /// alone stays held there alone: a hold that the horizon's end makes (the last stage's
+    /// row, step after step), not an arc entering the horizon, which the shift lengthens.
+    pub fn shifted_keeping(&self, terminal: &[[bool; ROWS]; AXES]) -> Self {
         let mut out = *self;
         for ax in 0..AXES {
             out.side[ax].rotate_left(1);
@@ -53,6 +71,8 @@ impl<const N: usize> WorkingSet<N> {
                     let (a, b, c) = (s[N - 3][r], s[N - 2][r], s[N - 1][r]);
                     if a == c && b != c {
                         out.side[ax][N - 1][r] = b;
+                    } else if terminal[ax][r] && c != 0 && a == 0 && b == 0 {
+                        out.side[ax][N - 2][r] = 0;
                     }
                 }
             }
@@ -163,6 +183,30 @@ mod tests {
         let mut v = w;
         v.disc[2] = false;
         assert_eq!(w.changed_stages(&v), Some((2, 2)));
+    }
+
+    #[test]
+    fn a_terminal_hold_stays_at_the_last_stage_alone() {
+        // Row 5 of axis 0 held at the last stage alone, row 4 of axis 1 too, row 3 of axis 0
+        // on the last two stages; rows 5 and 3 of axis 0 marked terminal.
+        let mut w = WorkingSet::<6>::empty();
+        w.side[0][5][5] = 1;
+        w.side[1][5][4] = -1;
+        w.side[0][4][3] = 1;
+        w.side[0][5][3] = 1;
+        let alone = w.held_at_end_alone();
+        assert!(alone[0][5] && alone[1][4]);
+        assert_eq!(alone.as_flattened().iter().filter(|a| **a).count(), 2);
+        let mut terminal = [[false; ROWS]; AXES];
+        terminal[0][5] = true;
+        terminal[0][3] = true;
+        let s = w.shifted_keeping(&terminal);
+        // Kept at the end alone where marked; lengthened by the shift where not.
+        assert_eq!(s.side[0].map(|st| st[5]), [0, 0, 0, 0, 0, 1]);
+        assert_eq!(s.side[1].map(|st| st[4]), [0, 0, 0, 0, -1, -1]);
+        // A run of two is no hold at the end alone: shifted as before.
+        assert_eq!(s.side[0].map(|st| st[3]), [0, 0, 0, 1, 1, 1]);
+        assert_eq!(w.shifted(), w.shifted_keeping(&[[false; ROWS]; AXES]));
     }
 
     #[test]
